@@ -1,0 +1,33 @@
+# Two commands on a fresh machine: `make demo` and `make test`.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+# torch is pinned here, where setup and CI install it: 2.13.0 is a CPU build on this
+# machine's disk; a looser requirement makes pip fetch a multi-GB CUDA build.
+TORCH := torch==2.13.0
+
+.PHONY: setup demo test test-slow lint clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet "$(TORCH)"
+	$(PY) -m pip install --quiet -e ".[dev]" "$(TORCH)"
+	touch $@
+
+demo: $(STAMP)
+	$(PY) benchmarks/latency.py
+
+lint: $(STAMP)
+	$(PY) -m ruff check .
+
+test: lint
+	MUJOCO_GL=egl $(PY) -m pytest
+
+test-slow: $(STAMP)
+	MUJOCO_GL=egl $(PY) -m pytest -m slow
+
+clean:
+	rm -rf $(VENV) outputs multirun .pytest_cache .ruff_cache

@@ -1,0 +1,74 @@
+"""Partitioned control: the user drives some axes, the policy the rest, under a condition."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ioda.core.partition import Partition
+from ioda.core.step import IODA
+from ioda.core.validation import IODAError
+
+Policy = Callable[[np.ndarray], np.ndarray]
+CONDITIONS = ("rl", "stop", "ioda")
+
+
+def sb3_policy(model) -> Policy:
+    """Adapt a stable-baselines3 model to an ``obs -> action`` callable (deterministic)."""
+    return lambda obs: model.predict(obs, deterministic=True)[0]
+
+
+class Controller:
+    """Combine the user's command with the policy's action under one condition.
+
+    Conditions:
+        ``rl``: the policy sees the real state, unaltered.
+        ``stop``: as ``rl``, but the robot axes are held at zero while ``failure(obs)`` holds.
+        ``ioda``: the policy sees the state IODA imagines (Algorithm 1).
+
+    Args:
+        policy: any ``obs -> action`` callable returning a full action vector.
+        partition: which axes the user and the robot drive.
+        condition: one of ``rl``, ``stop``, ``ioda``.
+        ioda: the IODA step, required for ``ioda``.
+        failure: ``obs -> bool`` task failure predicate, required for ``stop``.
+    """
+
+    def __init__(self, policy: Policy, partition: Partition, condition: str = "ioda",
+                 ioda: IODA | None = None, failure: Callable[[np.ndarray], bool] | None = None):
+        if condition not in CONDITIONS:
+            raise IODAError(f"unknown condition {condition!r}; available: {', '.join(CONDITIONS)}")
+        if condition == "ioda" and ioda is None:
+            raise IODAError("condition 'ioda' needs an IODA step (ioda=...)")
+        if condition == "stop" and failure is None:
+            raise IODAError("condition 'stop' needs a failure predicate (failure=obs -> bool)")
+        self.policy, self.partition, self.condition = policy, partition, condition
+        self.ioda, self.failure = ioda, failure
+
+    def act(self, obs, user_action) -> tuple[np.ndarray, dict[str, Any]]:
+        """The full action for the real observation ``obs`` and the user's command.
+
+        Returns the action and an info dict: ``ood`` (bool), ``policy_obs`` (what the
+        policy saw), ``distance`` from the real state to it (0 when it is the real state),
+        ``index`` of the imagined state in D (-1 when none), ``stopped``, and
+        ``ioda_seconds`` (time the IODA step took).
+        """
+        obs = np.asarray(obs)
+        info: dict[str, Any] = {"ood": False, "policy_obs": obs, "distance": 0.0,
+                                "index": -1, "stopped": False, "ioda_seconds": 0.0}
+        if self.condition == "ioda":
+            t0 = time.perf_counter()
+            imagined, ood, extra = self.ioda.imagine(obs)
+            info["ioda_seconds"] = time.perf_counter() - t0
+            if ood[0]:
+                info.update(ood=True, distance=float(extra["distance"][0]),
+                            index=int(extra["index"][0]),
+                            policy_obs=imagined[0].astype(obs.dtype, copy=False))
+        robot_action = np.asarray(self.policy(info["policy_obs"]), dtype=np.float64)
+        if self.condition == "stop" and self.failure(obs):
+            robot_action = np.zeros_like(robot_action)
+            info["stopped"] = True
+        return self.partition.compose(user_action, robot_action), info

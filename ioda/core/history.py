@@ -1,0 +1,105 @@
+"""The history D: the states a user has watched, grouped into episodes."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ioda.core.files import atomic_write, read_npz
+from ioda.core.validation import IODAError, as_states
+
+_FIELDS = ("states", "episode_ids", "next_states", "actions")
+
+
+@dataclass(frozen=True)
+class History:
+    """States ``(n, d)`` with the episode each came from, and optionally what followed.
+
+    Args:
+        states: the visited states, row ``i`` at step ``i`` of its episode.
+        episode_ids: ``(n,)`` integer episode of each row (all zeros when unknown).
+        next_states: ``(n, d)`` successor of each state, when recorded.
+        actions: ``(n, a)`` action taken in each state, when recorded.
+
+    Example:
+        >>> h = History(np.zeros((3, 2)))
+        >>> len(h), h.dim
+        (3, 2)
+    """
+
+    states: np.ndarray
+    episode_ids: np.ndarray | None = None
+    next_states: np.ndarray | None = None
+    actions: np.ndarray | None = None
+
+    def __post_init__(self):
+        states = as_states(self.states, name="history states", min_rows=1)
+        n = len(states)
+        ids = np.zeros(n, dtype=np.int64) if self.episode_ids is None else np.asarray(self.episode_ids)
+        if ids.shape != (n,) or ids.dtype.kind not in "iu":
+            raise IODAError(
+                f"episode_ids must be an integer array of shape ({n},), "
+                f"got dtype {ids.dtype} shape {ids.shape}"
+            )
+        object.__setattr__(self, "states", states)
+        object.__setattr__(self, "episode_ids", ids.astype(np.int64))
+        if self.next_states is not None:
+            nxt = as_states(self.next_states, states.shape[1], name="next_states")
+            if len(nxt) != n:
+                raise IODAError(f"next_states must have {n} rows like states, got {len(nxt)}")
+            object.__setattr__(self, "next_states", nxt)
+        if self.actions is not None:
+            act = as_states(self.actions, name="actions")
+            if len(act) != n:
+                raise IODAError(f"actions must have {n} rows like states, got {len(act)}")
+            object.__setattr__(self, "actions", act)
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    @property
+    def dim(self) -> int:
+        """The state dimension d."""
+        return self.states.shape[1]
+
+    @property
+    def n_episodes(self) -> int:
+        """How many distinct episodes the history holds."""
+        return len(np.unique(self.episode_ids))
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the history to a ``.npz`` file, whole or not at all."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            raise IODAError(f"history files are saved as .npz, got {path.name!r}")
+        arrays = {f: getattr(self, f) for f in _FIELDS if getattr(self, f) is not None}
+        return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> History:
+        """Read a history from ``.npz`` (as saved), ``.npy`` or ``.csv`` (states only).
+
+        Never unpickles: object arrays in the file are refused.
+        """
+        path = Path(path)
+        if path.suffix == ".npz":
+            data = read_npz(path, "history")
+            if "states" not in data:
+                raise IODAError(
+                    f"{path.name} is not a history: it has arrays {sorted(data)}, expected "
+                    "'states' (and optionally 'episode_ids', 'next_states', 'actions')"
+                )
+            return cls(**{f: data[f] for f in _FIELDS if f in data})
+        if path.suffix not in (".npy", ".csv"):
+            raise IODAError(f"history files must be .npz, .npy or .csv, got {path.name!r}")
+        if not path.is_file():
+            raise IODAError(f"no history file at {str(path)!r}")
+        try:
+            if path.suffix == ".npy":
+                return cls(np.load(path, allow_pickle=False))
+            return cls(np.loadtxt(path, delimiter=",", ndmin=2))
+        except (ValueError, OSError, EOFError) as exc:
+            raise IODAError(f"{path.name} is not a readable history file: {exc}") from exc

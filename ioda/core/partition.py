@@ -1,0 +1,79 @@
+"""Which axes of the action vector the user drives and which the policy drives."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ioda.core.validation import IODAError
+
+
+@dataclass(frozen=True)
+class Partition:
+    """Disjoint user and robot axes of an action vector of length ``action_dim``.
+
+    Axes not listed as user axes belong to the robot when ``robot_axes`` is omitted.
+
+    Example:
+        >>> p = Partition(user_axes=[0], action_dim=2)
+        >>> p.robot_axes
+        (1,)
+        >>> p.compose(user_action=[0.5], robot_action=[0.1, -0.3]).tolist()
+        [0.5, -0.3]
+    """
+
+    user_axes: Sequence[int]
+    action_dim: int
+    robot_axes: Sequence[int] | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.action_dim, int | np.integer) or self.action_dim < 1:
+            raise IODAError(f"action_dim must be a positive integer, got {self.action_dim!r}")
+        user = self._axes(self.user_axes, "user_axes")
+        robot = (
+            tuple(a for a in range(self.action_dim) if a not in user)
+            if self.robot_axes is None
+            else self._axes(self.robot_axes, "robot_axes")
+        )
+        overlap = sorted(set(user) & set(robot))
+        if overlap:
+            raise IODAError(f"user_axes and robot_axes overlap on axes {overlap}; they must be disjoint")
+        if not user:
+            raise IODAError("user_axes is empty; the user must control at least one axis")
+        object.__setattr__(self, "user_axes", user)
+        object.__setattr__(self, "robot_axes", robot)
+
+    def _axes(self, axes, label) -> tuple[int, ...]:
+        out = tuple(int(a) for a in axes)
+        bad = [a for a in out if not 0 <= a < self.action_dim]
+        if bad:
+            raise IODAError(f"{label} {bad} out of range; valid axes are 0..{self.action_dim - 1}")
+        if len(set(out)) != len(out):
+            raise IODAError(f"{label} {list(out)} repeats an axis")
+        return out
+
+    def compose(self, user_action, robot_action) -> np.ndarray:
+        """The full action: user axes from ``user_action``, robot axes from ``robot_action``.
+
+        ``user_action`` holds one value per user axis; ``robot_action`` is a full action
+        vector (as a policy outputs it), of which only the robot axes are kept. Axes that
+        belong to neither side are zero.
+        """
+        user = np.asarray(user_action, dtype=np.float64).reshape(-1)
+        robot = np.asarray(robot_action, dtype=np.float64).reshape(-1)
+        if user.shape != (len(self.user_axes),):
+            raise IODAError(
+                f"user_action must have {len(self.user_axes)} value(s) for axes "
+                f"{list(self.user_axes)}, got shape {np.shape(user_action)}"
+            )
+        if robot.shape != (self.action_dim,):
+            raise IODAError(
+                f"robot_action must be a full action of length {self.action_dim}, "
+                f"got shape {np.shape(robot_action)}"
+            )
+        action = np.zeros(self.action_dim)
+        action[list(self.user_axes)] = user
+        action[list(self.robot_axes)] = robot[list(self.robot_axes)]
+        return action

@@ -1,0 +1,103 @@
+"""The IODA step: Algorithm 1 of the paper, lines 2-4.
+
+    if s is OOD:
+        s <- argmin_{s' in D} d(s, s')
+
+Everything around it (the policy, the user, the environment) lives in
+:mod:`ioda.core.controller`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ioda.core.base import Detector, Metric, Search
+from ioda.core.history import History
+from ioda.core.validation import IODAError, as_states
+
+
+class IODA:
+    """Replace out-of-distribution states by the nearest familiar state of the history.
+
+    Args:
+        detector: fitted on ``history.states`` (fitted here if not yet).
+        search: fitted on ``history.states`` under the metric (fitted here if not yet).
+        history: the states D the user has seen.
+        metric: the metric to fit ``search`` with, when ``search`` is not fitted yet.
+
+    When the detector scores states by their distances to D through the very same
+    search (the ``knn`` detector built by :func:`ioda.build`), one query gives both the
+    score and the projection.
+
+    Example:
+        >>> import ioda, numpy as np
+        >>> D = ioda.History(np.random.default_rng(0).normal(size=(500, 2)))
+        >>> step = ioda.build(D, detector="knn", metric="l1", search="brute")
+        >>> states, ood, info = step.imagine(np.array([9.0, 9.0]))
+        >>> bool(ood[0]), states.shape
+        (True, (1, 2))
+    """
+
+    def __init__(self, detector: Detector, search: Search, history: History,
+                 metric: Metric | None = None):
+        if not isinstance(history, History):
+            raise IODAError(f"history must be an ioda.History, got {type(history).__name__}")
+        if len(history) < 2:
+            raise IODAError(f"the history must hold at least 2 states, got {len(history)}")
+        self.history = history
+        if getattr(search, "metric_", None) is None:
+            if metric is None:
+                raise IODAError("search is not fitted; pass the metric to fit it with")
+            if getattr(metric, "dim_", None) is None:
+                metric.fit(history.states)
+            search.fit(history.states, metric)
+        if getattr(detector, "threshold_", None) is None:
+            detector.fit(history.states)
+        if detector.dim_ != history.dim or search.dim_ != history.dim:
+            raise IODAError(
+                f"detector (d={detector.dim_}) and search (d={search.dim_}) must be fitted on "
+                f"states of the history's dimension {history.dim}"
+            )
+        self.detector = detector
+        self.search = search
+        self.metric = search.metric_
+        self._shared = getattr(detector, "search_", None) is search
+
+    @property
+    def dim(self) -> int:
+        """The state dimension."""
+        return self.history.dim
+
+    def imagine(self, states) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+        """The states the policy should see, and which real states were out of distribution.
+
+        Args:
+            states: ``(n, d)`` real states, or one ``(d,)`` state.
+
+        Returns:
+            ``(states_for_policy, is_ood, info)``: ``(n, d)`` states where OOD rows are
+            replaced by their nearest state of D; ``(n,)`` bool; and ``info`` with
+            ``score`` ``(n,)``, ``distance`` ``(n,)`` and ``index`` ``(n,)`` of the imagined
+            state (NaN and -1 for in-distribution rows).
+        """
+        # Validate once; the components' private methods then skip their own checks.
+        X = as_states(states, self.dim)
+        n = len(X)
+        distance = np.full(n, np.nan)
+        index = np.full(n, -1, dtype=np.int64)
+        if self._shared:
+            dist, idx = self.search._query(X, self.detector.k)
+            score = self.detector.score_from_distances(dist)
+            ood = score > self.detector.threshold_
+            distance[ood], index[ood] = dist[ood, 0], idx[ood, 0]
+        else:
+            score = self.detector._score(X)
+            ood = score > self.detector.threshold_
+            if ood.any():
+                dist, idx = self.search._query(X[ood], 1)
+                distance[ood], index[ood] = dist[:, 0], idx[:, 0]
+        out = X.copy() if ood.any() else X
+        out[ood] = self.history.states[index[ood]]
+        return out, ood, {"score": score, "distance": distance, "index": index}

@@ -1,0 +1,144 @@
+"""Deep SVDD (Ruff et al., 2018): the paper's OOD detector.
+
+A bias-free MLP maps states to a feature space where the history D is pulled toward a
+fixed center c; the score is the squared distance to c. Training runs in torch; scoring
+runs a numpy forward pass of the trained weights, so one control step does not pay
+torch's per-call overhead.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from ioda.core.base import Detector
+from ioda.core.files import atomic_write, read_npz
+from ioda.core.hookspecs import hookimpl
+from ioda.core.validation import IODAError, check_fitted
+
+_FORMAT = "ioda.deep_svdd.v1"
+
+
+class DeepSVDD(Detector):
+    """One-class Deep SVDD with a bias-free leaky-ReLU MLP.
+
+    Biases are left out (and so is a bounded output) so the network cannot map every
+    input to c, the trivial solution Ruff et al. rule out. c is the mean embedding of D
+    under the initial weights, with near-zero coordinates pushed to +-``eps``.
+
+    Args:
+        hidden_dims: widths of the layers; the last is the feature dimension.
+        epochs: passes over D.
+        batch_size: states per gradient step.
+        lr: Adam learning rate.
+        weight_decay: L2 penalty on the weights (the objective's regulariser).
+        quantile: the threshold is this quantile of the scores on D.
+        seed: seeds the initial weights and the batch order.
+        progress: show a progress bar while training.
+    """
+
+    name: ClassVar[str] = "deep_svdd"
+
+    def __init__(self, hidden_dims: tuple[int, ...] = (64, 32), epochs: int = 20,
+                 batch_size: int = 256, lr: float = 1e-3, weight_decay: float = 1e-6,
+                 quantile: float = 0.99, seed: int = 0, progress: bool = False):
+        super().__init__(quantile=quantile)
+        self.hidden_dims = hidden_dims
+        self.epochs = epochs
+        self.batch_size = batch_size
+        self.lr = lr
+        self.weight_decay = weight_decay
+        self.seed = seed
+        self.progress = progress
+
+    def _network(self, dim: int) -> nn.Sequential:
+        layers: list[nn.Module] = []
+        widths = [dim, *[int(w) for w in self.hidden_dims]]
+        for i, (a, b) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
+            layers.append(nn.Linear(a, b, bias=False))
+            if i < len(widths) - 2:
+                layers.append(nn.LeakyReLU(0.1))
+        return nn.Sequential(*layers)
+
+    def _fit(self, X: np.ndarray) -> None:
+        if not self.hidden_dims:
+            raise IODAError("hidden_dims must list at least one layer width, got ()")
+        self.mean_ = X.mean(axis=0)
+        self.scale_ = X.std(axis=0) + 1e-8
+        Z = torch.as_tensor((X - self.mean_) / self.scale_, dtype=torch.float32)
+        generator = torch.Generator().manual_seed(self.seed)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(self.seed)
+            net = self._network(X.shape[1])
+        with torch.no_grad():
+            center = net(Z).mean(0)
+            eps = 0.1
+            center[(center.abs() < eps) & (center < 0)] = -eps
+            center[(center.abs() < eps) & (center >= 0)] = eps
+        optimiser = torch.optim.Adam(net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+        self.losses_ = []
+        for _ in tqdm(range(self.epochs), desc="deep_svdd", disable=not self.progress):
+            order = torch.randperm(len(Z), generator=generator)
+            total = 0.0
+            for start in range(0, len(Z), self.batch_size):
+                batch = Z[order[start : start + self.batch_size]]
+                loss = ((net(batch) - center) ** 2).sum(1).mean()
+                optimiser.zero_grad()
+                loss.backward()
+                optimiser.step()
+                total += loss.item() * len(batch)
+            self.losses_.append(total / len(Z))
+        self.weights_ = [m.weight.detach().numpy().T.astype(np.float64).copy()
+                         for m in net if isinstance(m, nn.Linear)]
+        self.center_ = center.numpy().astype(np.float64)
+
+    def _score(self, X: np.ndarray) -> np.ndarray:
+        h = (X - self.mean_) / self.scale_
+        last = len(self.weights_) - 1
+        for i, W in enumerate(self.weights_):
+            h = h @ W
+            if i < last:
+                h = np.where(h > 0, h, 0.1 * h)
+        return ((h - self.center_) ** 2).sum(1)
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the fitted detector to ``.npz``, whole or not at all."""
+        check_fitted(self, "threshold_")
+        arrays = {f"weight_{i}": W for i, W in enumerate(self.weights_)}
+        arrays.update(mean=self.mean_, scale=self.scale_, center=self.center_,
+                      threshold=np.array(self.threshold_), format=np.array(_FORMAT))
+        return atomic_write(path, lambda f: np.savez(f, **arrays))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> DeepSVDD:
+        """Read a detector written by :meth:`save`; never unpickles."""
+        path = Path(path)
+        data = read_npz(path, "Deep SVDD")
+        if str(data.get("format")) != _FORMAT:
+            raise IODAError(f"{path.name} is not an ioda Deep SVDD file ({_FORMAT})")
+        n = sum(1 for f in data if f.startswith("weight_"))
+        missing = [f for f in ("mean", "scale", "center", "threshold") if f not in data]
+        if n == 0 or missing:
+            raise IODAError(f"{path.name} is an incomplete Deep SVDD file: missing {missing or 'weights'}")
+        det = cls(hidden_dims=tuple(int(data[f"weight_{i}"].shape[1]) for i in range(n)))
+        det.weights_ = [data[f"weight_{i}"] for i in range(n)]
+        det.mean_, det.scale_ = data["mean"], data["scale"]
+        det.center_, det.threshold_ = data["center"], float(data["threshold"])
+        det.dim_ = len(det.mean_)
+        shapes_ok = det.weights_ and det.weights_[0].shape[0] == det.dim_ and all(
+            a.shape[1] == b.shape[0] for a, b in zip(det.weights_[:-1], det.weights_[1:], strict=True)
+        ) and det.center_.shape == (det.weights_[-1].shape[1],)
+        if not shapes_ok:
+            raise IODAError(f"{path.name} has inconsistent weight shapes")
+        return det
+
+
+@hookimpl
+def register_detectors():
+    return [DeepSVDD]

@@ -1,0 +1,82 @@
+"""k-nearest-neighbour distance as an OOD score, sharing the projection's index."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ioda.core.base import Detector, Search
+from ioda.core.hookspecs import hookimpl
+from ioda.core.plugins import create
+from ioda.core.validation import IODAError
+
+
+class KNN(Detector):
+    """Score = distance from a state to its k-th nearest state of D under the metric.
+
+    Built by :func:`ioda.build`, it reuses the projection's search, so one query gives
+    both the score and the imagined state. Standalone, it builds its own ``metric`` and
+    ``search`` by name.
+
+    Args:
+        k: which neighbour's distance is the score.
+        metric: metric name, when not sharing a search.
+        search: search name, when not sharing a search.
+        quantile: the threshold is this quantile of the scores on D.
+        calibration_size: how many states of D (drawn at random) calibrate the
+            threshold; each is scored against the rest of D.
+        seed: seed of that draw.
+    """
+
+    name: ClassVar[str] = "knn"
+
+    def __init__(self, k: int = 5, metric: str = "l1", search: str = "kdtree",
+                 quantile: float = 0.99, calibration_size: int = 10_000, seed: int = 0):
+        super().__init__(quantile=quantile)
+        self.k = k
+        self.metric = metric
+        self.search = search
+        self.calibration_size = calibration_size
+        self.seed = seed
+
+    def fit_with_search(self, X, search: Search) -> KNN:
+        """Fit using an already fitted ``search`` over ``X`` (shared with the projection)."""
+        self._given_search = search
+        try:
+            return self.fit(X)
+        finally:
+            del self._given_search
+
+    def _fit(self, X: np.ndarray) -> None:
+        if not isinstance(self.k, int) or not 1 <= self.k < len(X):
+            raise IODAError(f"k must be an integer in [1, {len(X) - 1}] for this history, got {self.k}")
+        search = getattr(self, "_given_search", None)
+        if search is None:
+            metric = create("metric", self.metric).fit(X)
+            search = create("search", self.search).fit(X, metric)
+        elif search.n_ != len(X):
+            raise IODAError(f"the shared search indexes {search.n_} states, the history has {len(X)}")
+        self.search_ = search
+
+    def _training_scores(self, X: np.ndarray) -> np.ndarray:
+        rng = np.random.default_rng(self.seed)
+        rows = np.arange(len(X))
+        if len(X) > self.calibration_size:
+            rows = rng.choice(len(X), size=self.calibration_size, replace=False)
+        # Ask for one extra neighbour: each calibration state finds itself first.
+        dist, _ = self.search_.query(X[rows], k=self.k + 1)
+        return dist[:, self.k]
+
+    def score_from_distances(self, distances: np.ndarray) -> np.ndarray:
+        """The score from the ``(n, >=k)`` neighbour distances of a shared query."""
+        return distances[:, self.k - 1]
+
+    def _score(self, X: np.ndarray) -> np.ndarray:
+        dist, _ = self.search_.query(X, k=self.k)
+        return self.score_from_distances(dist)
+
+
+@hookimpl
+def register_detectors():
+    return [KNN]

@@ -1,0 +1,65 @@
+"""Exact brute-force search in numpy: the reference semantics every other search must match."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ioda.core.base import Search
+from ioda.core.hookspecs import hookimpl
+
+
+class BruteForce(Search):
+    """Compare each query with every state of D, in chunks that bound memory.
+
+    Serves every metric: embedding metrics through their embedding and norm, any other
+    through ``metric.pairwise``.
+
+    Args:
+        chunk_elements: how many floats one chunk of differences may hold.
+    """
+
+    name: ClassVar[str] = "brute"
+    supported_p: ClassVar[None] = None
+    exact: ClassVar[bool] = True
+
+    def __init__(self, chunk_elements: int = 4_000_000):
+        self.chunk_elements = chunk_elements
+
+    def _build(self, states: np.ndarray) -> None:
+        self.states_ = states
+        self.embedded_ = self.metric_._embed(states) if self.metric_.p is not None else None
+
+    def _distances(self, X: np.ndarray) -> np.ndarray:
+        if self.embedded_ is None:
+            return self.metric_.pairwise(X, self.states_)
+        E, Q = self.embedded_, self.metric_._embed(X)
+        diff = np.abs(Q[:, None, :] - E[None, :, :])
+        p = self.metric_.p
+        if p == 1:
+            return diff.sum(-1)
+        if p == 2:
+            return np.sqrt(np.einsum("qnd,qnd->qn", diff, diff))
+        return (diff**p).sum(-1) ** (1.0 / p)
+
+    def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        width = self.embedded_.shape[1] if self.embedded_ is not None else self.dim_
+        rows = max(1, self.chunk_elements // max(1, self.n_ * width))
+        dists, idxs = [], []
+        for start in range(0, len(X), rows):
+            d = self._distances(X[start : start + rows])
+            if k < d.shape[1]:
+                part = np.argpartition(d, k - 1, axis=1)[:, :k]
+            else:
+                part = np.broadcast_to(np.arange(d.shape[1]), d.shape).copy()
+            pd = np.take_along_axis(d, part, axis=1)
+            order = np.argsort(pd, axis=1, kind="stable")
+            idxs.append(np.take_along_axis(part, order, axis=1))
+            dists.append(np.take_along_axis(pd, order, axis=1))
+        return np.concatenate(dists), np.concatenate(idxs).astype(np.int64)
+
+
+@hookimpl
+def register_searches():
+    return [BruteForce]

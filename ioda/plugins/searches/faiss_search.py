@@ -1,0 +1,94 @@
+"""faiss search: exact flat or approximate HNSW, for L1 and L2 norms of an embedding."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import faiss
+import numpy as np
+
+from ioda.core.base import Search
+from ioda.core.hookspecs import hookimpl
+from ioda.core.validation import IODAError
+
+_INDEXES = ("flat", "hnsw")
+
+
+class Faiss(Search):
+    """A faiss index over the embedded history.
+
+    ``index="flat"`` is exact; ``index="hnsw"`` is approximate, with recall set by
+    ``ef_search``. After ``fit``, ``recall_`` holds recall@1 of the HNSW index against
+    the exact answer on ``recall_queries`` perturbed states of D (1.0 for flat).
+
+    Args:
+        index: ``flat`` or ``hnsw``.
+        m: HNSW graph degree.
+        ef_construction: HNSW build-time beam width.
+        ef_search: HNSW query-time beam width (higher: better recall, slower).
+        threads: OpenMP threads for batched queries; a single query always uses one,
+            which is fastest.
+        recall_queries: how many queries estimate ``recall_`` at fit (0 to skip).
+        seed: seed of the recall estimate's queries.
+    """
+
+    name: ClassVar[str] = "faiss"
+    supported_p: ClassVar[tuple[float, ...]] = (1, 2)
+
+    def __init__(self, index: str = "flat", m: int = 32, ef_construction: int = 80,
+                 ef_search: int = 64, threads: int = 1, recall_queries: int = 200, seed: int = 0):
+        self.index = index
+        self.m = m
+        self.ef_construction = ef_construction
+        self.ef_search = ef_search
+        self.threads = threads
+        self.recall_queries = recall_queries
+        self.seed = seed
+
+    @property
+    def exact(self) -> bool:  # type: ignore[override]
+        return self.index == "flat"
+
+    def _build(self, states: np.ndarray) -> None:
+        if self.index not in _INDEXES:
+            raise IODAError(f"faiss index must be one of {list(_INDEXES)}, got {self.index!r}")
+        E = np.ascontiguousarray(self.metric_._embed(states), dtype=np.float32)
+        kind = faiss.METRIC_L1 if self.metric_.p == 1 else faiss.METRIC_L2
+        if self.index == "flat":
+            index = faiss.IndexFlat(E.shape[1], kind)
+        else:
+            index = faiss.IndexHNSWFlat(E.shape[1], self.m, kind)
+            index.hnsw.efConstruction = self.ef_construction
+            index.hnsw.efSearch = self.ef_search
+        faiss.omp_set_num_threads(max(1, self.threads))
+        index.add(E)
+        self.index_ = index
+        self.recall_ = 1.0 if self.index == "flat" else self._estimate_recall(E)
+
+    def _estimate_recall(self, E: np.ndarray) -> float:
+        if self.recall_queries <= 0:
+            return float("nan")
+        rng = np.random.default_rng(self.seed)
+        rows = rng.choice(len(E), size=min(self.recall_queries, len(E)), replace=False)
+        noise = rng.normal(scale=0.05 * (E.std(axis=0) + 1e-12), size=(len(rows), E.shape[1]))
+        Q = (E[rows] + noise).astype(np.float32)
+        kind = faiss.METRIC_L1 if self.metric_.p == 1 else faiss.METRIC_L2
+        exact = faiss.IndexFlat(E.shape[1], kind)
+        exact.add(E)
+        d_true, _ = exact.search(Q, 1)
+        d_found, _ = self.index_.search(Q, 1)
+        return float(np.mean(np.isclose(d_found[:, 0], d_true[:, 0], rtol=1e-5, atol=1e-7)))
+
+    def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        Q = np.ascontiguousarray(self.metric_._embed(X), dtype=np.float32)
+        faiss.omp_set_num_threads(1 if len(Q) == 1 else max(1, self.threads))
+        dist, idx = self.index_.search(Q, k)
+        dist = dist.astype(np.float64)
+        if self.metric_.p == 2:
+            dist = np.sqrt(np.maximum(dist, 0.0))
+        return dist, idx.astype(np.int64)
+
+
+@hookimpl
+def register_searches():
+    return [Faiss]

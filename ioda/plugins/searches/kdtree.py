@@ -1,0 +1,41 @@
+"""Exact search with scipy's cKDTree, for L1 and L2 norms of an embedding."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ioda.core.base import Search
+from ioda.core.hookspecs import hookimpl
+
+
+class KDTree(Search):
+    """A k-d tree over the embedded history; exact, fast in low dimension.
+
+    Trees slow down on high-dimensional, spread-out data; prefer ``faiss`` there.
+
+    Args:
+        leafsize: states per leaf of the tree.
+    """
+
+    name: ClassVar[str] = "kdtree"
+    supported_p: ClassVar[tuple[float, ...]] = (1, 2)
+    exact: ClassVar[bool] = True
+
+    def __init__(self, leafsize: int = 16):
+        self.leafsize = leafsize
+
+    def _build(self, states: np.ndarray) -> None:
+        self.tree_ = cKDTree(self.metric_._embed(states), leafsize=self.leafsize,
+                             balanced_tree=False, compact_nodes=False)
+
+    def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        dist, idx = self.tree_.query(self.metric_._embed(X), k=k, p=self.metric_.p)
+        return dist.reshape(len(X), k), idx.reshape(len(X), k).astype(np.int64)
+
+
+@hookimpl
+def register_searches():
+    return [KDTree]

@@ -1,0 +1,49 @@
+"""A plugin installed as a distribution with an ``ioda`` entry point is found by name."""
+
+import sys
+import textwrap
+
+import pytest
+
+import ioda
+from ioda.core import plugins
+from ioda.core.synthetic import trajectories
+
+
+@pytest.fixture
+def installed_plugin(tmp_path, monkeypatch):
+    """Lay out a minimal installed distribution (as pip would) on sys.path."""
+    (tmp_path / "ioda_zscore.py").write_text(textwrap.dedent('''
+        import numpy as np
+        import ioda
+
+        class ZScore(ioda.Detector):
+            name = "zscore"
+
+            def _fit(self, X):
+                self.mean_, self.std_ = X.mean(0), X.std(0) + 1e-9
+
+            def _score(self, X):
+                return np.abs((X - self.mean_) / self.std_).max(1)
+
+        @ioda.hookimpl
+        def register_detectors():
+            return [ZScore]
+    '''))
+    info = tmp_path / "ioda_zscore-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ioda-zscore\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[ioda]\nzscore = ioda_zscore\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(plugins, "_pm", None)
+    yield
+    sys.modules.pop("ioda_zscore", None)
+
+
+def test_entry_point_plugin_is_selectable_like_a_builtin(installed_plugin):
+    assert "zscore" in ioda.registry("detector")
+    assert "deep_svdd" in ioda.registry("detector")
+    history = trajectories(300, 2)
+    step = ioda.build(history, detector="zscore", metric="l1", search="kdtree")
+    _, ood, _ = step.imagine([[40.0, -40.0], list(history.states[10])])
+    assert ood.tolist() == [True, False]

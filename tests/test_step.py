@@ -1,0 +1,88 @@
+"""The IODA step (Algorithm 1): unchanged in distribution, nearest state of D outside it."""
+
+import numpy as np
+import pytest
+
+import ioda
+from ioda.core.synthetic import far_states, trajectories
+
+
+@pytest.fixture(scope="module")
+def history():
+    return trajectories(2000, 4, steps=50, seed=1)
+
+
+@pytest.mark.parametrize("detector", ["knn", "iforest"])
+@pytest.mark.parametrize("search", ["brute", "kdtree", "faiss"])
+def test_ood_states_become_their_nearest_state_of_d(history, detector, search):
+    step = ioda.build(history, detector=detector, metric="l1", search=search)
+    far = far_states(history, 10, seed=2)
+    imagined, ood, info = step.imagine(far)
+    assert ood.all()
+    truth = np.abs(far[:, None, :] - history.states[None]).sum(-1)
+    np.testing.assert_allclose(info["distance"], truth.min(1), rtol=1e-5)
+    np.testing.assert_array_equal(imagined, history.states[info["index"]])
+
+
+def test_in_distribution_states_pass_through_unchanged(history):
+    step = ioda.build(history, detector="knn", metric="l2", search="kdtree")
+    X = history.states[::97]
+    imagined, ood, info = step.imagine(X)
+    keep = ~ood
+    assert keep.mean() > 0.9
+    np.testing.assert_array_equal(imagined[keep], X[keep])
+    assert np.isnan(info["distance"][keep]).all() and (info["index"][keep] == -1).all()
+
+
+def test_knn_detector_shares_the_projection_index(history):
+    step = ioda.build(history, detector="knn", metric="l1", search="kdtree")
+    assert step.detector.search_ is step.search
+    far = far_states(history, 5, seed=3)
+    _, _, info = step.imagine(far)
+    np.testing.assert_allclose(info["score"], step.detector.score(far))
+
+
+def test_single_state_is_a_batch_of_one(history):
+    step = ioda.build(history, detector="knn", metric="l1", search="brute")
+    imagined, ood, _ = step.imagine(far_states(history, 1)[0])
+    assert imagined.shape == (1, 4) and ood.shape == (1,)
+
+
+@pytest.mark.parametrize(
+    ("state", "message"),
+    [
+        (np.array([0.0, np.nan, 0.0, 0.0]), "must be finite; row 0 column 1 is nan"),
+        (np.array([0.0, np.inf, 0.0, 0.0]), "must be finite"),
+        (np.zeros(3), "dimension 3, expected 4"),
+    ],
+)
+def test_bad_states_are_refused(history, state, message):
+    step = ioda.build(history, detector="knn", metric="l1", search="brute")
+    with pytest.raises(ioda.IODAError, match=message):
+        step.imagine(state)
+
+
+def test_a_one_row_history_is_refused():
+    with pytest.raises(ioda.IODAError, match="at least 2"):
+        ioda.build(ioda.History(np.zeros((1, 2))), detector="iforest", search="brute")
+
+
+def test_an_unfitted_detector_is_refused():
+    det = ioda.create("detector", "iforest")
+    with pytest.raises(ioda.NotFittedError, match="IForest is not fitted"):
+        det.predict(np.zeros((1, 2)))
+
+
+def test_search_that_cannot_serve_a_metric_says_so(history):
+    class NoEmbedding(ioda.Metric):
+        name = "chebyshev_pairwise"
+
+        def pairwise(self, X, Y):
+            return np.abs(np.asarray(X)[:, None] - np.asarray(Y)[None]).max(-1)
+
+    metric = NoEmbedding().fit(history.states)
+    with pytest.raises(ioda.IODAError, match="'kdtree' cannot serve metric 'chebyshev_pairwise'"):
+        ioda.create("search", "kdtree").fit(history.states, metric)
+    brute = ioda.create("search", "brute").fit(history.states, metric)
+    d, _ = brute.query(history.states[:3] + 0.01)
+    assert d.shape == (3, 1)
