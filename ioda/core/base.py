@@ -97,11 +97,16 @@ class Search(Component):
     supported_p: ClassVar[tuple[float, ...] | None] = (1, 2)
     exact: ClassVar[bool] = True
 
+    @classmethod
+    def serves(cls, metric: Metric) -> bool:
+        """Whether this search can index ``metric`` natively."""
+        return cls.supported_p is None or metric.p in cls.supported_p
+
     def fit(self, states, metric: Metric) -> Search:
         """Index ``states`` under ``metric`` (already fitted); returns ``self``."""
         check_fitted(metric, "dim_")
         states = as_states(states, metric.dim_, name="history", min_rows=1)
-        if self.supported_p is not None and metric.p not in self.supported_p:
+        if not self.serves(metric):
             raise IODAError(
                 f"search {self.name!r} cannot serve metric {metric.name!r} (p={metric.p}); "
                 f"it supports embedding metrics with p in {list(self.supported_p)}. "

@@ -64,6 +64,8 @@ class IODA:
         self.search = search
         self.metric = search.metric_
         self._shared = getattr(detector, "search_", None) is search
+        self.search_fallback: str | None = None  # set by ioda.build when it swapped the search
+        self.cache_hits: list[str] = []  # set by ioda.build: artefacts loaded from its cache
 
     @property
     def dim(self) -> int:

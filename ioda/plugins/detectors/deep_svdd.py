@@ -8,6 +8,7 @@ torch's per-call overhead.
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from typing import ClassVar
@@ -99,20 +100,27 @@ class DeepSVDD(Detector):
         self.center_ = center.numpy().astype(np.float64)
 
     def _score(self, X: np.ndarray) -> np.ndarray:
-        h = (X - self.mean_) / self.scale_
-        last = len(self.weights_) - 1
-        for i, W in enumerate(self.weights_):
+        # The hot path of a control step: fewer numpy calls and no temporaries beyond one
+        # per layer. Bit-for-bit the same as ``np.where(h > 0, h, 0.1 * h)`` for the leaky
+        # ReLU and ``((h - c) ** 2).sum(1)`` for the score.
+        h = X - self.mean_
+        h /= self.scale_
+        weights = self.weights_
+        for W in weights[:-1]:
             h = h @ W
-            if i < last:
-                h = np.where(h > 0, h, 0.1 * h)
-        return ((h - self.center_) ** 2).sum(1)
+            np.maximum(h, h * 0.1, out=h)
+        h = h @ weights[-1]
+        h -= self.center_
+        h *= h
+        return h.sum(1)
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the fitted detector to ``.npz``, whole or not at all."""
         check_fitted(self, "threshold_")
         arrays = {f"weight_{i}": W for i, W in enumerate(self.weights_)}
         arrays.update(mean=self.mean_, scale=self.scale_, center=self.center_,
-                      threshold=np.array(self.threshold_), format=np.array(_FORMAT))
+                      threshold=np.array(self.threshold_), format=np.array(_FORMAT),
+                      params=np.array(json.dumps(self.get_params())))
         return atomic_write(path, lambda f: np.savez(f, **arrays))
 
     @classmethod
@@ -126,7 +134,9 @@ class DeepSVDD(Detector):
         missing = [f for f in ("mean", "scale", "center", "threshold") if f not in data]
         if n == 0 or missing:
             raise IODAError(f"{path.name} is an incomplete Deep SVDD file: missing {missing or 'weights'}")
-        det = cls(hidden_dims=tuple(int(data[f"weight_{i}"].shape[1]) for i in range(n)))
+        params = json.loads(str(data["params"])) if "params" in data else {}
+        params["hidden_dims"] = tuple(int(data[f"weight_{i}"].shape[1]) for i in range(n))
+        det = cls(**{k: v for k, v in params.items() if k in cls.default_params()})
         det.weights_ = [data[f"weight_{i}"] for i in range(n)]
         det.mean_, det.scale_ = data["mean"], data["scale"]
         det.center_, det.threshold_ = data["center"], float(data["threshold"])

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import ClassVar
 
 import faiss
 import numpy as np
 
-from ioda.core.base import Search
+from ioda.core.base import Metric, Search
+from ioda.core.files import atomic_write, read_npz
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError
+from ioda.core.validation import IODAError, check_fitted
 
 _INDEXES = ("flat", "hnsw")
+_FORMAT = "ioda.faiss.v1"
 
 
 class Faiss(Search):
@@ -78,6 +82,31 @@ class Faiss(Search):
         d_true, _ = exact.search(Q, 1)
         d_found, _ = self.index_.search(Q, 1)
         return float(np.mean(np.isclose(d_found[:, 0], d_true[:, 0], rtol=1e-5, atol=1e-7)))
+
+    def save(self, path) -> Path:
+        """Write the fitted index to ``.npz`` (faiss's own binary format inside), whole."""
+        check_fitted(self, "index_")
+        arrays = {"format": np.array(_FORMAT), "index": faiss.serialize_index(self.index_),
+                  "params": np.array(json.dumps(self.get_params())),
+                  "recall": np.array(self.recall_), "n": np.array(self.n_)}
+        return atomic_write(path, lambda f: np.savez(f, **arrays))
+
+    @classmethod
+    def load(cls, path, metric: Metric) -> Faiss:
+        """Read an index written by :meth:`save`, to serve the already fitted ``metric``."""
+        data = read_npz(path, "faiss index")
+        if str(data.get("format")) != _FORMAT or "index" not in data:
+            raise IODAError(f"{Path(path).name} is not an ioda faiss index file ({_FORMAT})")
+        search = cls(**json.loads(str(data["params"])))
+        try:
+            search.index_ = faiss.deserialize_index(data["index"])
+        except RuntimeError as exc:
+            raise IODAError(f"{Path(path).name} holds a corrupt faiss index: {exc}") from exc
+        search.metric_, search.dim_, search.n_ = metric, search.index_.d, int(data["n"])
+        search.recall_ = float(data["recall"])
+        if search.index_.ntotal != search.n_ or search.dim_ != metric.dim_:
+            raise IODAError(f"{Path(path).name} does not match the metric's dimension {metric.dim_}")
+        return search
 
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         Q = np.ascontiguousarray(self.metric_._embed(X), dtype=np.float32)

@@ -33,7 +33,8 @@ class KDTree(Search):
 
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         dist, idx = self.tree_.query(self.metric_._embed(X), k=k, p=self.metric_.p)
-        return dist.reshape(len(X), k), idx.reshape(len(X), k).astype(np.int64)
+        # reshape gives views; cKDTree's indices are already intp (int64 here): no copy.
+        return dist.reshape(len(X), k), idx.reshape(len(X), k).astype(np.int64, copy=False)
 
 
 @hookimpl

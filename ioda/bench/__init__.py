@@ -1,0 +1,1 @@
+"""The ``ioda-bench`` Hydra app: run a task under one condition and write its results."""

@@ -1,0 +1,1 @@
+"""Hydra configs of ioda-bench (a package so Hydra can find it by module name)."""

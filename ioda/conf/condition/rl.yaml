@@ -1,0 +1,2 @@
+# The policy sees the real state, unaltered.
+name: rl

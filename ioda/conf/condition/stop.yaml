@@ -1,0 +1,2 @@
+# Robot axes held at zero while the task failure predicate holds.
+name: stop

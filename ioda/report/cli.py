@@ -1,0 +1,53 @@
+"""``ioda-report DIR``: collect a run or sweep directory, or re-report a collected CSV."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from ioda.core.files import atomic_write
+from ioda.report.collect import collect
+from ioda.report.report import write_report
+
+COLLECTED_CSV = "results.csv"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the process exit code."""
+    parser = argparse.ArgumentParser(
+        prog="ioda-report",
+        description="Collect every job's results under a run or sweep directory into one tidy "
+                    "CSV and write a Markdown report with statistics and plots. Given a CSV "
+                    "written by an earlier ioda-report, rebuild the report from it alone.")
+    parser.add_argument("source", type=Path, help="a run or sweep directory, or a collected CSV")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="where to write the report (default: SOURCE/report, or beside the CSV)")
+    args = parser.parse_args(argv)
+    if args.source.is_file():
+        frame = pd.read_csv(args.source)
+        out = args.out or args.source.parent
+    elif args.source.is_dir():
+        try:
+            frame = collect(args.source)
+        except FileNotFoundError as exc:
+            print(f"ioda-report: {exc}", file=sys.stderr)
+            return 2
+        out = args.out or args.source / "report"
+        buffer = io.StringIO()
+        frame.to_csv(buffer, index=False)
+        atomic_write(out / COLLECTED_CSV, lambda f: f.write(buffer.getvalue().encode()))
+    else:
+        print(f"ioda-report: {str(args.source)!r} is neither a directory nor a CSV file",
+              file=sys.stderr)
+        return 2
+    report = write_report(frame, out)
+    print(f"{len(frame)} rows; report in {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,162 @@
+"""The Markdown report of a collected results table: tables, tests, correlation, plots."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from ioda.core.files import atomic_path, atomic_write  # noqa: E402
+from ioda.report.stats import compare, correlation, mean_ci  # noqa: E402
+
+
+@dataclass(frozen=True)
+class TaskMetrics:
+    """Which columns carry a task's main metric, its time on task and its overhead."""
+
+    main: str
+    time: str
+    lower_is_better: bool
+    overhead: str = "ioda_ms_per_step"
+    deviation: str = "expectation_deviation"
+
+
+TASK_METRICS = {
+    "nav2d": TaskMetrics(main="success", time="steps", lower_is_better=False),
+    "pour": TaskMetrics(main="pour_error", time="time_on_task", lower_is_better=True),
+}
+SETTING = ["variant", "user"]  # what a comparison between conditions holds fixed
+COMBINATION = ["condition", "detector", "metric", "search"]
+
+
+def label(row) -> str:
+    """A combination's name; detector, metric and search only matter under ioda."""
+    if row["condition"] != "ioda":
+        return str(row["condition"])
+    return f"ioda/{row['detector']}/{row['metric']}/{row['search']}"
+
+
+def _fmt(mean: float, half: float, digits: int = 3) -> str:
+    if math.isnan(mean):
+        return "n/a"
+    return f"{mean:.{digits}g}" if math.isnan(half) else f"{mean:.{digits}g} ± {half:.2g}"
+
+
+def _settings(frame: pd.DataFrame):
+    keys = [c for c in SETTING if c in frame and frame[c].notna().any()]
+    if not keys:
+        yield "all", frame
+        return
+    for values, group in frame.groupby(keys, dropna=False):
+        values = values if isinstance(values, tuple) else (values,)
+        yield ", ".join(f"{k}={v}" for k, v in zip(keys, values, strict=True)), group
+
+
+def combination_table(frame: pd.DataFrame, spec: TaskMetrics) -> str:
+    """Markdown table: mean ± 95% CI of main metric, time on task, overhead per combination."""
+    lines = [f"| combination | trials | {spec.main} | {spec.time} | {spec.overhead} | "
+             f"{spec.deviation} |", "| --- | --- | --- | --- | --- | --- |"]
+    for name, group in frame.groupby("label", sort=True):
+        cells = [_fmt(*mean_ci(group[c])) if c in group else "n/a"
+                 for c in (spec.main, spec.time, spec.overhead, spec.deviation)]
+        lines.append(f"| {name} | {len(group)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def comparison_table(frame: pd.DataFrame, spec: TaskMetrics) -> str:
+    """Markdown table of every pair of combinations: t-test p-value and JZS BF10."""
+    lines = [f"| A | B | mean {spec.main} A | mean B | t | p | BF10 |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    groups = dict(tuple(frame.groupby("label", sort=True)))
+    for a, b in itertools.combinations(groups, 2):
+        c = compare(groups[a][spec.main], groups[b][spec.main])
+        lines.append(f"| {a} | {b} | {c.mean_a:.3g} | {c.mean_b:.3g} | {c.t:.3g} | "
+                     f"{c.p:.3g} | {c.bf10:.3g} |")
+    return "\n".join(lines)
+
+
+def bar_plot(frame: pd.DataFrame, column: str, title: str, path: Path) -> None:
+    """Mean with 95% CI error bars of ``column`` per combination."""
+    names = sorted(frame["label"].unique())
+    stats_ = [mean_ci(frame.loc[frame["label"] == n, column]) for n in names]
+    fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(names)), 3.2))
+    ax.bar(range(len(names)), [m for m, _ in stats_],
+           yerr=[0 if math.isnan(h) else h for _, h in stats_], capsize=4, color="#4c72b0")
+    ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel(column)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+def scatter_plot(frame: pd.DataFrame, spec: TaskMetrics, title: str, path: Path) -> None:
+    """Expectation deviation against the main metric, one point per trial (the paper's Fig. 6)."""
+    fig, ax = plt.subplots(figsize=(4.5, 3.2))
+    for name, group in frame.groupby("label", sort=True):
+        ax.scatter(group[spec.deviation], group[spec.main], s=10, alpha=0.6, label=name)
+    ax.set_xlabel("expectation deviation d(W(s), s')")
+    ax.set_ylabel(spec.main)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+def _slug(text: str) -> str:
+    return "".join(ch if ch.isalnum() else "_" for ch in text).strip("_")
+
+
+def write_report(frame: pd.DataFrame, out_dir: str | Path) -> Path:
+    """Write ``report.md`` and its pictures into ``out_dir`` from the collected ``frame``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = ["# ioda report", "",
+             f"{len(frame)} rows from {frame['job'].nunique()} job(s). Means with 95% "
+             "confidence intervals; independent-samples t-tests with JZS Bayes factors "
+             "(Cauchy prior, r = 1/sqrt(2)), as in the paper.", ""]
+    if "error" in frame:
+        failed = frame[frame["error"].notna() & (frame["error"].astype(str) != "")]
+        if len(failed):
+            parts += ["## Failed jobs and trials", "", "| job | error |", "| --- | --- |"]
+            parts += [f"| {r.job} | {str(r.error).splitlines()[0]} |" for r in failed.itertuples()]
+            parts.append("")
+    ok = frame
+    if "error" in frame:
+        ok = frame[frame["error"].isna() | (frame["error"].astype(str) == "")]
+    for task, task_frame in ok.groupby("task", sort=True):
+        spec = TASK_METRICS.get(task)
+        if spec is None or spec.main not in task_frame:
+            parts += [f"## {task}", "", "no known main metric for this task", ""]
+            continue
+        task_frame = task_frame.assign(label=task_frame.apply(label, axis=1))
+        parts += [f"## {task}", ""]
+        for setting, group in _settings(task_frame):
+            slug = _slug(f"{task}_{setting}")
+            parts += [f"### {setting}", "", combination_table(group, spec), ""]
+            if group["label"].nunique() > 1:
+                parts += ["Between combinations (on " + spec.main + "):", "",
+                          comparison_table(group, spec), ""]
+            if spec.deviation in group:
+                r, p, n = correlation(group[spec.deviation], group[spec.main])
+                parts += [f"Correlation of expectation deviation with {spec.main} (H3): "
+                          f"Pearson r = {r:.3g}, p = {p:.3g}, n = {n}.", ""]
+                scatter_plot(group, spec, setting, out / f"{slug}_h3.png")
+                parts += [f"![H3 {setting}]({slug}_h3.png)", ""]
+            for column in (spec.main, spec.time):
+                if column in group:
+                    bar_plot(group, column, f"{task}: {setting}", out / f"{slug}_{column}.png")
+                    parts += [f"![{column} {setting}]({slug}_{column}.png)", ""]
+    path = out / "report.md"
+    text = "\n".join(parts)
+    return atomic_write(path, lambda f: f.write(text.encode()))

@@ -1,0 +1,101 @@
+"""The nav2d task inside ``ioda-bench``: load everything once, then run episodes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig
+from stable_baselines3 import SAC
+
+from ioda.bench.configs import artefact_cache, plugin_params
+from ioda.core.build import build
+from ioda.core.controller import Controller, sb3_policy
+from ioda.core.history import History
+from ioda.core.partition import Partition
+from ioda.core.step import IODA
+from ioda.core.validation import IODAError
+from ioda.tasks.nav2d import VARIANTS, history_path, policy_path
+from ioda.tasks.nav2d.env import Nav2DEnv
+from ioda.tasks.nav2d.episode import run_episode
+from ioda.tasks.nav2d.expectation import UserExpectation
+from ioda.tasks.nav2d.user import XPositionUser, sample_subgoals
+
+USERS = ("auto", "x_position")
+PARTITION = Partition(user_axes=[0], action_dim=2)  # the user drives vx, the policy vy
+
+
+@dataclass
+class Context:
+    """What every episode of one run shares."""
+
+    env: Nav2DEnv
+    policy: Any
+    history: History
+    step: IODA | None
+    expectation: UserExpectation
+
+
+def _file(value, default: Path, what: str, command: str) -> Path:
+    path = Path(value) if value else default
+    if not path.is_file():
+        raise IODAError(f"no {what} at {str(path)!r}; create it with: {command}")
+    return path
+
+
+def load_history(cfg: DictConfig) -> History:
+    """The task's history D, limited to ``task.history_rollouts`` rollouts when set."""
+    variant = cfg.task.variant
+    path = _file(cfg.task.history, history_path(variant), "history",
+                 f"python -m ioda.tasks.nav2d.collect --variant {variant} --out {history_path(variant)}")
+    history = History.load(path)
+    limit = cfg.task.history_rollouts
+    if limit is not None:
+        keep = np.isin(history.episode_ids, np.unique(history.episode_ids)[: int(limit)])
+        history = History(history.states[keep], history.episode_ids[keep],
+                          None if history.next_states is None else history.next_states[keep],
+                          None if history.actions is None else history.actions[keep])
+    return history
+
+
+def prepare(cfg: DictConfig) -> Context:
+    """Check the config and load the policy, the history and the IODA step."""
+    variant = cfg.task.variant
+    if variant not in VARIANTS:
+        raise IODAError(f"unknown nav2d variant {variant!r}; available: {', '.join(VARIANTS)}")
+    if cfg.user.name not in USERS:
+        raise IODAError(f"nav2d has no user {cfg.user.name!r}; available: {', '.join(USERS)}")
+    env = Nav2DEnv(variant, max_steps=int(cfg.task.max_steps))
+    history = load_history(cfg)
+    if history.dim != env.observation_space.shape[0]:
+        raise IODAError(
+            f"history states have dimension {history.dim}, but nav2d observations have "
+            f"{env.observation_space.shape[0]}"
+        )
+    policy_file = _file(cfg.task.policy, policy_path(variant), "policy",
+                        f"python -m ioda.tasks.nav2d.train --variant {variant} --out {policy_path(variant)}")
+    policy = sb3_policy(SAC.load(policy_file, device="cpu"))
+    step = None
+    if cfg.condition.name == "ioda":
+        step = build(history, cfg.detector.name, cfg.metric.name, cfg.search.name,
+                     detector_params=plugin_params(cfg.detector),
+                     metric_params=plugin_params(cfg.metric),
+                     search_params=plugin_params(cfg.search), cache=artefact_cache(cfg))
+    return Context(env, policy, history, step, UserExpectation(history, env))
+
+
+def run_trial(ctx: Context, cfg: DictConfig, episode: int) -> dict[str, Any]:
+    """One seeded episode: a fresh layout of subgoals and goal, the user, the condition."""
+    rng = np.random.default_rng([int(cfg.seed), episode])
+    layout = sample_subgoals(rng, ctx.env, n=int(cfg.task.n_subgoals))
+    user = XPositionUser(layout.subgoals, layout.goal, gain=float(cfg.user.get("gain", 20.0)),
+                         noise=float(cfg.user.noise), lag_steps=int(cfg.user.lag_steps), rng=rng)
+    controller = Controller(ctx.policy, PARTITION, cfg.condition.name, ioda=ctx.step,
+                            failure=lambda obs: not ctx.env.in_workspace(obs))
+    result = run_episode(ctx.env, controller, user, int(cfg.task.max_steps), start=layout.start,
+                         seed=int(rng.integers(2**31)), expectation=ctx.expectation)
+    result["subgoals"] = layout.subgoals
+    result["goal"] = layout.goal
+    return result

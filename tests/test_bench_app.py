@@ -1,0 +1,104 @@
+"""The ioda-bench Hydra app: composition, bad configs, results files, resume."""
+
+import csv
+import json
+
+import pytest
+from hydra import compose, initialize_config_module
+from hydra.errors import ConfigCompositionException, MissingConfigException
+from omegaconf.errors import ConfigKeyError
+
+import ioda
+from ioda.bench.app import run
+from ioda.bench.configs import plugin_params, register_plugin_configs
+
+FAST = ["episodes=1", "task.history_rollouts=40", "task.max_steps=60", "progress=false"]
+
+
+@pytest.fixture
+def cfg_of(tmp_path):
+    register_plugin_configs()
+
+    def make(*overrides):
+        with initialize_config_module("ioda.conf", version_base="1.3"):
+            return compose("config", overrides=[f"cache_dir={tmp_path / 'cache'}", *overrides])
+
+    return make
+
+
+@pytest.mark.parametrize("kind", ["detector", "metric", "search"])
+def test_every_plugin_is_a_config_choice_that_instantiates(cfg_of, kind):
+    for name in ioda.registry(kind):
+        cfg = cfg_of(f"{kind}={name}")
+        assert cfg[kind].name == name
+        assert isinstance(ioda.create(kind, name, **plugin_params(cfg[kind])), ioda.registry(kind)[name])
+
+
+@pytest.mark.parametrize("group", ["task", "condition", "user"])
+def test_every_yaml_group_option_composes(cfg_of, group):
+    from importlib.resources import files
+
+    options = [p.stem for p in (files("ioda.conf") / group).iterdir() if p.name.endswith(".yaml")]
+    assert options
+    for option in options:
+        assert cfg_of(f"{group}={option}")[group].name
+
+
+@pytest.mark.parametrize("condition", ["rl", "stop", "ioda"])
+def test_each_condition_runs_and_writes_complete_results(cfg_of, tmp_path, condition):
+    cfg = cfg_of(f"condition={condition}", "detector=knn", *FAST)
+    summary = run(cfg, tmp_path / "out")
+    with open(tmp_path / "out" / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1 and rows[0]["condition"] == condition
+    assert {"success", "subgoals_reached", "ood_fraction", "expectation_deviation",
+            "ioda_ms_per_step", "steps"} <= set(rows[0])
+    saved = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert saved["summary"] == summary and saved["config"]["condition"]["name"] == condition
+
+
+def test_resume_skips_a_complete_job(cfg_of, tmp_path):
+    cfg = cfg_of("condition=rl", *FAST)
+    run(cfg, tmp_path / "out")
+    stamp = (tmp_path / "out" / "results.csv").stat().st_mtime_ns
+    run(cfg_of("condition=rl", "resume=true", *FAST), tmp_path / "out")
+    assert (tmp_path / "out" / "results.csv").stat().st_mtime_ns == stamp
+    run(cfg_of("condition=rl", "resume=true", "seed=1", *FAST), tmp_path / "out")
+    assert (tmp_path / "out" / "results.csv").stat().st_mtime_ns != stamp
+
+
+def test_a_key_typo_fails_before_any_work(cfg_of):
+    with pytest.raises(ConfigCompositionException, match="episodez"):
+        cfg_of("episodez=3")
+
+
+def test_a_plugin_parameter_typo_fails(cfg_of):
+    with pytest.raises(ConfigCompositionException, match="n_treez"):
+        cfg_of("detector=iforest", "detector.n_treez=3")
+
+
+def test_an_unknown_group_option_lists_the_choices(cfg_of):
+    with pytest.raises(MissingConfigException, match="(?s)deep_svdd.*iforest.*knn"):
+        cfg_of("detector=svdd")
+
+
+def test_a_missing_policy_names_the_command_that_creates_it(cfg_of, tmp_path):
+    cfg = cfg_of(f"task.policy={tmp_path / 'none.zip'}", *FAST)
+    with pytest.raises(ioda.IODAError, match="python -m ioda.tasks.nav2d.train"):
+        run(cfg, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_history_of_the_wrong_dimension_is_refused(cfg_of, tmp_path):
+    import numpy as np
+
+    path = ioda.History(np.zeros((10, 3))).save(tmp_path / "h.npz")
+    with pytest.raises(ioda.IODAError, match="dimension 3, but nav2d observations have 4"):
+        run(cfg_of(f"task.history={path}", *FAST), tmp_path / "out")
+
+
+def test_an_unknown_variant_or_user_is_refused(cfg_of, tmp_path):
+    with pytest.raises(ioda.IODAError, match="unknown nav2d variant 'c'; available: leave_penalty, return"):
+        run(cfg_of("task.variant=c", *FAST), tmp_path / "out")
+    with pytest.raises((ioda.IODAError, ConfigKeyError, MissingConfigException)):
+        run(cfg_of("user=reactive", *FAST), tmp_path / "out")

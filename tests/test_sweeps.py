@@ -1,0 +1,54 @@
+"""Real Hydra multiruns of ioda-bench in a subprocess: joblib, resume, failures, submitit."""
+
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from ioda.report.cli import main as report_main
+
+FAST = ["episodes=1", "task.history_rollouts=40", "task.max_steps=60", "progress=false"]
+
+
+def bench(tmp_path, *overrides):
+    command = [sys.executable, "-m", "ioda.bench.app", "-m", *FAST,
+               f"hydra.sweep.dir={tmp_path / 'sweep'}", f"cache_dir={tmp_path / 'cache'}", *overrides]
+    return subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+
+
+def summaries(tmp_path):
+    return sorted((tmp_path / "sweep").glob("*/summary.json"))
+
+
+def test_joblib_multirun_then_resume(tmp_path):
+    done = bench(tmp_path, "condition=rl,stop", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert len(summaries(tmp_path)) == 2
+    stamps = [p.stat().st_mtime_ns for p in summaries(tmp_path)]
+    again = bench(tmp_path, "condition=rl,stop", "resume=true")
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "already holds complete results; skipped" in again.stdout + again.stderr
+    assert [p.stat().st_mtime_ns for p in summaries(tmp_path)] == stamps
+
+
+def test_a_failing_job_is_recorded_and_the_others_still_report(tmp_path):
+    done = bench(tmp_path, "condition=rl", "task.variant=leave_penalty,bogus")
+    assert done.returncode == 0, done.stderr[-3000:]
+    errors = list((tmp_path / "sweep").glob("*/error.json"))
+    assert len(summaries(tmp_path)) == 1 and len(errors) == 1
+    assert "unknown nav2d variant 'bogus'" in json.loads(errors[0].read_text())["error"]
+    assert report_main([str(tmp_path / "sweep")]) == 0
+    collected = pd.read_csv(tmp_path / "sweep" / "report" / "results.csv")
+    assert set(collected["variant"]) == {"leave_penalty", "bogus"}
+    report = (tmp_path / "sweep" / "report" / "report.md").read_text()
+    assert "Failed jobs" in report and "unknown nav2d variant 'bogus'" in report
+
+
+@pytest.mark.slow
+def test_submitit_local_runs_the_cluster_code_path(tmp_path):
+    done = bench(tmp_path, "condition=rl,ioda", "detector=knn", "hydra/launcher=submitit_local",
+                 "hydra.launcher.timeout_min=10")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert len(summaries(tmp_path)) == 2
