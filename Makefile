@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 # machine's disk; a looser requirement makes pip fetch a multi-GB CUDA build.
 TORCH := torch==2.13.0
 
-.PHONY: setup demo test test-slow lint clean
+.PHONY: setup demo test test-slow lint docs docs-serve check-example clean
 
 setup: $(STAMP)
 
@@ -28,6 +28,20 @@ test: lint
 
 test-slow: $(STAMP)
 	MUJOCO_GL=egl $(PY) -m pytest -m slow
+
+$(VENV)/.docs: $(STAMP) docs-requirements.txt
+	$(PY) -m pip install --quiet -r docs-requirements.txt
+	touch $@
+
+docs: $(VENV)/.docs
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
+docs-serve: $(VENV)/.docs
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs serve --dev-addr 127.0.0.1:8000
+
+# The plugin tutorial's example package, installed into a fresh environment.
+check-example:
+	bash examples/check_example.sh
 
 clean:
 	rm -rf $(VENV) outputs multirun .pytest_cache .ruff_cache

@@ -16,6 +16,7 @@ DEFAULT_PLUGINS = (
     "ioda.plugins.detectors.iforest",
     "ioda.plugins.detectors.knn",
     "ioda.plugins.detectors.pyod_adapter",
+    "ioda.plugins.metrics.learned",
     "ioda.plugins.metrics.lp",
     "ioda.plugins.metrics.mahalanobis",
     "ioda.plugins.searches.brute",

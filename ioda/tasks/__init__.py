@@ -1,0 +1,1 @@
+"""Benchmark tasks that reproduce the paper in simulation."""
