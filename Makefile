@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 	touch $@
 
 demo: $(STAMP)
-	$(PY) benchmarks/latency.py
+	MUJOCO_GL=egl $(PY) -m ioda.tasks.nav2d.demo --episodes 50 --out outputs/demo
 
 lint: $(STAMP)
 	$(PY) -m ruff check .

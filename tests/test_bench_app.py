@@ -102,3 +102,20 @@ def test_an_unknown_variant_or_user_is_refused(cfg_of, tmp_path):
         run(cfg_of("task.variant=c", *FAST), tmp_path / "out")
     with pytest.raises((ioda.IODAError, ConfigKeyError, MissingConfigException)):
         run(cfg_of("user=reactive", *FAST), tmp_path / "out")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("condition", ["rl", "stop", "ioda"])
+def test_ioda_bench_console_script(tmp_path, condition):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).parent / "ioda-bench"
+    done = subprocess.run([str(script), f"condition={condition}", "detector=deep_svdd", *FAST,
+                           f"hydra.run.dir={tmp_path / 'run'}", f"cache_dir={tmp_path / 'cache'}"],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "| trials | 1 |" in done.stdout
+    saved = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert saved["summary"]["condition"] == condition

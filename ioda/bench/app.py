@@ -25,7 +25,7 @@ from ioda.bench.configs import register_plugin_configs
 from ioda.bench.results import read_complete, write_error, write_results
 from ioda.core.validation import IODAError
 
-TASKS = {"nav2d": "ioda.tasks.nav2d.runner"}
+TASKS = {"nav2d": "ioda.tasks.nav2d.runner", "pour": "ioda.tasks.pour.runner"}
 RUN_OPTIONS = ("resume", "progress")
 log = logging.getLogger("ioda.bench")
 
@@ -73,7 +73,7 @@ def format_summary(summary: dict[str, Any]) -> str:
     """The summary as a two-column markdown table."""
     lines = ["| metric | value |", "| --- | --- |"]
     for key, value in summary.items():
-        shown = f"{value:.4g}" if isinstance(value, float) else value
+        shown = f"{value:.4g}" if isinstance(value, float) else ("n/a" if value is None else value)
         lines.append(f"| {key} | {shown} |")
     return "\n".join(lines)
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +28,8 @@ def split_row(row: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarray
 def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Mean of every numeric column over trials (booleans become rates), NaN-aware.
 
+    A column with no finite value at all is ``None`` (``null`` in JSON).
+
     Text columns that hold one value across trials (the config choices) are kept as is.
     """
     summary: dict[str, Any] = {"trials": len(rows)}
@@ -42,7 +43,7 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
                for v in values if v is not None):
             numbers = np.array([np.nan if v is None else float(v) for v in values])
             finite = numbers[~np.isnan(numbers)]
-            summary[key] = float(finite.mean()) if len(finite) else math.nan
+            summary[key] = float(finite.mean()) if len(finite) else None  # JSON has no NaN
         elif len({str(v) for v in values}) == 1:
             summary[key] = values[0]
     if "error" in rows[0]:
@@ -67,7 +68,7 @@ def write_results(out_dir: str | Path, rows: list[dict[str, Any]], config: dict)
     atomic_write(out / ARRAYS_NPZ, lambda f: np.savez_compressed(f, **flat))
     summary = summarize(list(scalars))
     document = {"summary": summary, "config": config}
-    text = json.dumps(document, indent=2, default=float, allow_nan=True)
+    text = json.dumps(document, indent=2, default=float, allow_nan=False)
     atomic_write(out / SUMMARY_JSON, lambda f: f.write(text.encode()))
     return summary
 

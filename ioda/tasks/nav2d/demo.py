@@ -1,0 +1,64 @@
+"""``make demo``: the paper's simulation, rl vs stop vs ioda on both nav2d variants.
+
+Runs ``ioda-bench`` in-process for each variant and condition (Deep SVDD + L1, as in
+the paper), prints one comparison table and writes a Fig. 2 style picture::
+
+    python -m ioda.tasks.nav2d.demo --episodes 50 --out outputs/demo
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hydra import compose, initialize_config_module
+
+from ioda.bench.app import run
+from ioda.bench.configs import register_plugin_configs
+from ioda.core.files import atomic_write
+from ioda.tasks.nav2d.env import VARIANTS
+from ioda.tasks.nav2d.figure import plot_fig2
+
+CONDITIONS = ("rl", "stop", "ioda")
+COLUMNS = ("success", "subgoals_reached", "steps", "ood_fraction", "expectation_deviation",
+           "ioda_ms_per_step")
+
+
+def comparison_table(summaries: dict[tuple[str, str], dict]) -> str:
+    """Markdown: one row per variant and condition, the episode means."""
+    lines = ["| variant | condition | episodes | " + " | ".join(COLUMNS) + " |",
+             "| --- | --- | --- | " + " | ".join("---" for _ in COLUMNS) + " |"]
+    for (variant, condition), s in summaries.items():
+        cells = [f"{s[c]:.3g}" for c in COLUMNS]
+        lines.append(f"| {variant} | {condition} | {s['trials']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=50, help="episodes per variant and condition")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("outputs/demo"))
+    parser.add_argument("overrides", nargs="*", help="extra ioda-bench overrides, e.g. detector=knn")
+    args = parser.parse_args(argv)
+    register_plugin_configs()
+    summaries, jobs = {}, {}
+    with initialize_config_module("ioda.conf", version_base="1.3"):
+        for variant in VARIANTS:
+            for condition in CONDITIONS:
+                cfg = compose("config", overrides=[
+                    f"task.variant={variant}", f"condition={condition}", f"episodes={args.episodes}",
+                    f"seed={args.seed}", f"cache_dir={args.out / 'cache'}", *args.overrides])
+                job = args.out / variant / condition
+                summaries[(variant, condition)] = run(cfg, job)
+                jobs[(variant, condition)] = job
+    table = comparison_table(summaries)
+    atomic_write(args.out / "comparison.md", lambda f: f.write((table + "\n").encode()))
+    figure = plot_fig2(jobs, args.out / "fig2.png")
+    print(table)
+    print("\nsuccess: the user reached every subgoal, then the goal (means over episodes)")
+    print(f"picture: {figure}\nper-episode results: {args.out}/<variant>/<condition>/results.csv")
+
+
+if __name__ == "__main__":
+    main()
