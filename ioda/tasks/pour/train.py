@@ -25,6 +25,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from tqdm import tqdm
 
+from ioda.core.files import atomic_path
 from ioda.tasks.pour import CARRY_POLICY
 from ioda.tasks.pour.env import PourEnv
 
@@ -82,12 +83,10 @@ def evaluate(policy, n_episodes: int = 20, seed: int = EVAL_SEED) -> dict:
 
 
 def save_atomic(model: SAC, out: str | os.PathLike) -> Path:
-    """Save ``model`` to ``out`` (a ``.zip``) via a temporary file and ``os.replace``."""
+    """Save ``model`` to ``out`` (a ``.zip``), whole or not at all."""
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.stem}.tmp{os.getpid()}.zip")
-    model.save(tmp)
-    os.replace(tmp, out)
+    with atomic_path(out) as tmp:
+        model.save(tmp)
     return out
 
 
