@@ -55,7 +55,8 @@ class Comparison:
 def compare(a, b) -> Comparison:
     """Student's independent-samples t-test of ``a`` against ``b`` and its JZS BF10.
 
-    NaNs are dropped. Groups with no spread at all (every trial equal) give ``t = nan``.
+    NaNs are dropped. When every trial of both groups is equal, ``t`` is NaN; when each
+    group is constant but they differ, ``t`` is infinite, ``p = 0`` and ``BF10 = inf``.
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
@@ -64,6 +65,10 @@ def compare(a, b) -> Comparison:
         return Comparison(_mean(a), _mean(b), math.nan, math.nan, math.nan, len(a), len(b))
     if np.ptp(np.concatenate([a, b])) == 0:
         return Comparison(_mean(a), _mean(b), math.nan, math.nan, math.nan, len(a), len(b))
+    if np.ptp(a) == 0 and np.ptp(b) == 0:
+        # Two constant groups that differ: the t statistic is infinite, so is the evidence.
+        t = math.copysign(math.inf, a[0] - b[0])
+        return Comparison(float(a[0]), float(b[0]), t, 0.0, math.inf, len(a), len(b))
     res = stats.ttest_ind(a, b)
     t = float(res.statistic)
     bf = jzs_bayes_factor(t, len(a), len(b)) if math.isfinite(t) else math.nan
