@@ -38,6 +38,8 @@ nav:
       - Detectors: reference/detectors.md
       - Metrics: reference/metrics.md
       - Searches: reference/searches.md
+      - Benchmarks and reports: reference/bench.md
+      - Tasks: reference/tasks.md
 
 markdown_extensions:
   - admonition

@@ -119,3 +119,10 @@ def test_ioda_bench_console_script(tmp_path, condition):
     assert "| trials | 1 |" in done.stdout
     saved = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert saved["summary"]["condition"] == condition
+
+
+def test_the_search_that_ran_is_in_the_results(cfg_of, tmp_path):
+    run(cfg_of("condition=ioda", "detector=knn", "search=faiss", *FAST), tmp_path / "out")
+    with open(tmp_path / "out" / "results.csv") as f:
+        row = next(csv.DictReader(f))
+    assert row["search_used"] == "faiss" and row["search_fallback"] == ""

@@ -62,6 +62,10 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
     task = task_module(cfg.task.name)
     ctx = task.prepare(cfg)
     columns = config_columns(cfg)
+    step = getattr(ctx, "step", None)
+    if step is not None:  # which search really ran (ioda.build may fall back to brute force)
+        columns["search_used"] = step.search.name
+        columns["search_fallback"] = step.search_fallback or ""
     rows = []
     for episode in tqdm(range(cfg.episodes), desc=f"{cfg.task.name}/{cfg.condition.name}",
                         disable=not cfg.progress):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import io
 import sys
 from pathlib import Path
@@ -14,6 +15,19 @@ from ioda.report.collect import collect
 from ioda.report.report import write_report
 
 COLLECTED_CSV = "results.csv"
+# task -> (module, function(frame, sweep_root, out_dir) -> picture path(s) or None)
+TASK_FIGURES = {"nav2d": ("ioda.tasks.nav2d.figure", "report_figures")}
+
+
+def task_figures(frame: pd.DataFrame, root: Path, out: Path) -> dict[str, list[Path]]:
+    """Each task's trajectory pictures, drawn from the job folders (they need trajectories)."""
+    figures: dict[str, list[Path]] = {}
+    for task, (module, function) in TASK_FIGURES.items():
+        if task in set(frame.get("task", [])):
+            draw = getattr(importlib.import_module(module), function)
+            drawn = draw(frame, root, out)
+            figures[task] = [drawn] if isinstance(drawn, Path) else list(drawn or [])
+    return figures
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ioda-report: {str(args.source)!r} is neither a directory nor a CSV file",
               file=sys.stderr)
         return 2
-    report = write_report(frame, out)
+    figures = task_figures(frame, args.source, out) if args.source.is_dir() else {}
+    report = write_report(frame, out, figures)
     print(f"{len(frame)} rows; report in {report}")
     return 0
 

@@ -117,8 +117,13 @@ def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() else "_" for ch in text).strip("_")
 
 
-def write_report(frame: pd.DataFrame, out_dir: str | Path) -> Path:
-    """Write ``report.md`` and its pictures into ``out_dir`` from the collected ``frame``."""
+def write_report(frame: pd.DataFrame, out_dir: str | Path,
+                 figures: dict[str, list[Path]] | None = None) -> Path:
+    """Write ``report.md`` and its pictures into ``out_dir`` from the collected ``frame``.
+
+    ``figures`` maps a task to pictures already drawn into ``out_dir`` (its trajectory
+    plots, which need the job folders, not just the CSV).
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     parts = ["# ioda report", "",
@@ -141,6 +146,8 @@ def write_report(frame: pd.DataFrame, out_dir: str | Path) -> Path:
             continue
         task_frame = task_frame.assign(label=task_frame.apply(label, axis=1))
         parts += [f"## {task}", ""]
+        for picture in (figures or {}).get(task, []):
+            parts += [f"![{task} trajectories]({Path(picture).name})", ""]
         for setting, group in _settings(task_frame):
             slug = _slug(f"{task}_{setting}")
             parts += [f"### {setting}", "", combination_table(group, spec), ""]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,7 +70,9 @@ def compare(a, b) -> Comparison:
         # Two constant groups that differ: the t statistic is infinite, so is the evidence.
         t = math.copysign(math.inf, a[0] - b[0])
         return Comparison(float(a[0]), float(b[0]), t, 0.0, math.inf, len(a), len(b))
-    res = stats.ttest_ind(a, b)
+    with warnings.catch_warnings():  # near-constant groups: scipy warns, the numbers stand
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = stats.ttest_ind(a, b)
     t = float(res.statistic)
     bf = jzs_bayes_factor(t, len(a), len(b)) if math.isfinite(t) else math.nan
     return Comparison(float(a.mean()), float(b.mean()), t, float(res.pvalue), bf, len(a), len(b))

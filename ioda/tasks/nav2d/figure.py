@@ -77,3 +77,22 @@ def plot_fig2(jobs: dict[tuple[str, str], Path], path: str | Path, episodes: int
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return Path(path)
+
+
+def plot_sweep(frame: pd.DataFrame, root: str | Path, path: str | Path) -> Path | None:
+    """Fig. 2 from a collected sweep: the first job of each (variant, condition) under ``root``.
+
+    Returns None when no nav2d job of the sweep kept its trajectories.
+    """
+    jobs: dict[tuple[str, str], Path] = {}
+    rows = frame[frame["task"] == "nav2d"].sort_values("job")
+    for row in rows.itertuples():
+        job = Path(root) / row.job
+        if (job / ARRAYS_NPZ).exists():
+            jobs.setdefault((row.variant, row.condition), job)
+    return plot_fig2(jobs, path) if jobs else None
+
+
+def report_figures(frame: pd.DataFrame, root: str | Path, out_dir: str | Path) -> Path | None:
+    """The picture ``ioda-report`` adds to a sweep's report: ``nav2d_fig2.png``."""
+    return plot_sweep(frame, root, Path(out_dir) / "nav2d_fig2.png")
