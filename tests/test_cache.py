@@ -47,3 +47,14 @@ def test_a_corrupt_cached_index_is_refused(tmp_path):
         assert "not a readable faiss index file" in str(exc)
     else:
         raise AssertionError("a truncated cache entry must be refused")
+
+
+def test_a_cached_index_over_an_embedding_of_another_width_loads(tmp_path):
+    history = trajectories(400, 3, seed=0)
+    cache = ArtefactCache(tmp_path)
+    params = {"epochs": 2, "embed_dim": 5}
+    first = ioda.build(history, "knn", "learned", "faiss", metric_params=params, cache=cache)
+    second = ioda.build(history, "knn", "learned", "faiss", metric_params=params, cache=cache)
+    assert sorted(second.cache_hits) == ["metric", "search"]
+    far = far_states(history, 4)
+    np.testing.assert_array_equal(first.imagine(far)[2]["index"], second.imagine(far)[2]["index"])

@@ -102,20 +102,29 @@ class Faiss(Search):
             search.index_ = faiss.deserialize_index(data["index"])
         except RuntimeError as exc:
             raise IODAError(f"{Path(path).name} holds a corrupt faiss index: {exc}") from exc
-        search.metric_, search.dim_, search.n_ = metric, search.index_.d, int(data["n"])
+        search.metric_, search.dim_, search.n_ = metric, metric.dim_, int(data["n"])
         search.recall_ = float(data["recall"])
-        if search.index_.ntotal != search.n_ or search.dim_ != metric.dim_:
-            raise IODAError(f"{Path(path).name} does not match the metric's dimension {metric.dim_}")
+        width = metric._embed(np.zeros((1, metric.dim_))).shape[1]
+        if search.index_.ntotal != search.n_ or search.index_.d != width:
+            raise IODAError(
+                f"{Path(path).name} indexes {search.index_.d}-dimensional points, but the metric "
+                f"embeds states in {width} dimensions"
+            )
         return search
 
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         Q = np.ascontiguousarray(self.metric_._embed(X), dtype=np.float32)
-        faiss.omp_set_num_threads(1 if len(Q) == 1 else max(1, self.threads))
-        dist, idx = self.index_.search(Q, k)
+        n = len(Q)
+        faiss.omp_set_num_threads(1 if n == 1 else max(1, self.threads))
+        # What ``index.search`` does, minus its Python-side checks (the input is validated
+        # already): about 1 us of a single-state query.
+        dist = np.empty((n, k), dtype=np.float32)
+        idx = np.empty((n, k), dtype=np.int64)
+        self.index_.search_c(n, faiss.swig_ptr(Q), k, faiss.swig_ptr(dist), faiss.swig_ptr(idx))
         dist = dist.astype(np.float64)
         if self.metric_.p == 2:
             dist = np.sqrt(np.maximum(dist, 0.0))
-        return dist, idx.astype(np.int64)
+        return dist, idx
 
 
 @hookimpl
