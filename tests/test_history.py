@@ -77,3 +77,10 @@ def test_mismatched_fields_are_refused():
         History(np.zeros((3, 2)), episode_ids=np.zeros(2, dtype=int))
     with pytest.raises(IODAError, match="next_states have dimension 3, expected 2"):
         History(np.zeros((3, 2)), next_states=np.zeros((3, 3)))
+
+
+def test_first_episodes_keeps_whole_episodes_in_order():
+    h = History(np.arange(12.0).reshape(6, 2), episode_ids=np.array([7, 7, 3, 3, 3, 9]))
+    first = h.first_episodes(2)
+    np.testing.assert_array_equal(first.episode_ids, [7, 7, 3, 3, 3])
+    np.testing.assert_array_equal(first.states, h.states[:5])

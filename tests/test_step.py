@@ -122,3 +122,18 @@ def test_build_can_refuse_an_incompatible_pair(history, pairwise_metric):
 
 def test_native_pairs_do_not_fall_back(history):
     assert ioda.build(history, detector="iforest", metric="l2", search="kdtree").search_fallback is None
+
+
+def test_l1_over_chosen_axes_ignores_the_others(history):
+    step = ioda.build(history, detector="knn", metric="l1", search="kdtree",
+                      metric_params={"axes": [0, 1]})
+    far = far_states(history, 5, seed=7)
+    _, _, info = step.imagine(far)
+    truth = np.abs(far[:, None, :2] - history.states[None, :, :2]).sum(-1).min(1)
+    np.testing.assert_allclose(info["distance"], truth, rtol=1e-9)
+
+
+@pytest.mark.parametrize("axes", [[4], [0, 0], []])
+def test_bad_metric_axes_are_refused(history, axes):
+    with pytest.raises(ioda.IODAError, match=r"axes must be distinct state axes in 0..3"):
+        ioda.create("metric", "l1", axes=axes).fit(history.states)

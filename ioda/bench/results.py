@@ -54,7 +54,8 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
 def write_results(out_dir: str | Path, rows: list[dict[str, Any]], config: dict) -> dict[str, Any]:
     """Write ``results.csv``, ``trajectories.npz`` and, last, ``summary.json`` into ``out_dir``.
 
-    ``summary.json`` is written last, so its presence marks a complete run.
+    ``summary.json`` is written last, so its presence marks a complete run; an
+    ``error.json`` left by an earlier failed attempt is removed.
     """
     out = Path(out_dir)
     scalars, arrays = zip(*(split_row(r) for r in rows), strict=True) if rows else ((), ())
@@ -70,6 +71,7 @@ def write_results(out_dir: str | Path, rows: list[dict[str, Any]], config: dict)
     document = {"summary": summary, "config": config}
     text = json.dumps(document, indent=2, default=float, allow_nan=False)
     atomic_write(out / SUMMARY_JSON, lambda f: f.write(text.encode()))
+    (out / ERROR_JSON).unlink(missing_ok=True)  # an earlier failure of this job is resolved
     return summary
 
 

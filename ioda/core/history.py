@@ -70,6 +70,13 @@ class History:
         """How many distinct episodes the history holds."""
         return len(np.unique(self.episode_ids))
 
+    def first_episodes(self, n: int) -> History:
+        """The rows of the first ``n`` distinct episodes (in order of appearance)."""
+        _, first = np.unique(self.episode_ids, return_index=True)
+        keep = np.isin(self.episode_ids, self.episode_ids[np.sort(first)[:n]])
+        return History(*(None if a is None else a[keep] for a in
+                         (self.states, self.episode_ids, self.next_states, self.actions)))
+
     def save(self, path: str | os.PathLike) -> Path:
         """Write the history to a ``.npz`` file, whole or not at all."""
         path = Path(path)

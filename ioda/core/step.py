@@ -87,19 +87,48 @@ class IODA:
         # Validate once; the components' private methods then skip their own checks.
         X = as_states(states, self.dim)
         n = len(X)
-        distance = np.full(n, np.nan)
-        index = np.full(n, -1, dtype=np.int64)
+        detector = self.detector
         if self._shared:
-            dist, idx = self.search._query(X, self.detector.k)
-            score = self.detector.score_from_distances(dist)
-            ood = score > self.detector.threshold_
-            distance[ood], index[ood] = dist[ood, 0], idx[ood, 0]
+            dist, idx = self.search._query(X, detector.k)
+            score = detector.score_from_distances(dist)
+            ood = score > detector.threshold_
+            n_ood = np.count_nonzero(ood)
+            dist, idx = dist[:, 0], idx[:, 0]
         else:
-            score = self.detector._score(X)
-            ood = score > self.detector.threshold_
-            if ood.any():
+            score = detector._score(X)
+            ood = score > detector.threshold_
+            n_ood = np.count_nonzero(ood)
+            if n_ood == n:  # every row (the usual single OOD state): no masking needed
+                dist, idx = self.search._query(X, 1)
+                dist, idx = dist[:, 0], idx[:, 0]
+            elif n_ood:
                 dist, idx = self.search._query(X[ood], 1)
-                distance[ood], index[ood] = dist[:, 0], idx[:, 0]
-        out = X.copy() if ood.any() else X
+        # The hot path (one state, in or out of distribution) skips the masked writes.
+        if n_ood == 0:
+            distance, index = _unprojected(n)
+            return X, ood, {"score": score, "distance": distance, "index": index}
+        if n_ood == n:
+            distance = np.array(dist, dtype=np.float64)
+            index = np.array(idx, dtype=np.int64)
+            return self.history.states[index], ood, {
+                "score": score, "distance": distance, "index": index}
+        distance, index = _unprojected(n)
+        if self._shared:
+            distance[ood], index[ood] = dist[ood], idx[ood]
+        else:
+            distance[ood], index[ood] = dist[:, 0], idx[:, 0]
+        out = X.copy()
         out[ood] = self.history.states[index[ood]]
         return out, ood, {"score": score, "distance": distance, "index": index}
+
+
+def _unprojected(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``distance`` (NaN) and ``index`` (-1) of ``n`` rows left as they are.
+
+    ``empty`` + ``fill`` is ``np.full`` without its Python-level overhead (~0.5 us a call).
+    """
+    distance = np.empty(n, dtype=np.float64)
+    distance.fill(np.nan)
+    index = np.empty(n, dtype=np.int64)
+    index.fill(-1)
+    return distance, index

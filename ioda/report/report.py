@@ -83,14 +83,15 @@ def comparison_table(frame: pd.DataFrame, spec: TaskMetrics) -> str:
 
 
 def bar_plot(frame: pd.DataFrame, column: str, title: str, path: Path) -> None:
-    """Mean with 95% CI error bars of ``column`` per combination."""
+    """Mean with 95% CI error bars of ``column`` per combination, one horizontal bar each."""
     names = sorted(frame["label"].unique())
     stats_ = [mean_ci(frame.loc[frame["label"] == n, column]) for n in names]
-    fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(names)), 3.2))
-    ax.bar(range(len(names)), [m for m, _ in stats_],
-           yerr=[0 if math.isnan(h) else h for _, h in stats_], capsize=4, color="#4c72b0")
-    ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
-    ax.set_ylabel(column)
+    fig, ax = plt.subplots(figsize=(6.5, 1.2 + 0.28 * len(names)))
+    ax.barh(range(len(names)), [m for m, _ in stats_],
+            xerr=[0 if math.isnan(h) else h for _, h in stats_], capsize=3, color="#4c72b0")
+    ax.set_yticks(range(len(names)), names, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel(column)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     with atomic_path(path) as tmp:

@@ -1,39 +1,66 @@
-"""The L1 and L2 distances: the identity embedding with a p-norm."""
+"""The L1 and L2 distances: a selection of state axes (all by default) with a p-norm."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
 
 from ioda.core.base import Metric
 from ioda.core.hookspecs import hookimpl
+from ioda.core.validation import IODAError, as_states
 
 
-class L1(Metric):
-    """Manhattan distance, sum |s_i - s'_i|: the paper's choice."""
+class _Lp(Metric):
+    """Shared by L1 and L2: the embedding keeps the state axes in ``axes``.
+
+    Leaving out the axes the user drives makes the projection find the familiar state
+    that matches the robot's own situation, whatever the user did to the rest.
+    """
+
+    def __init__(self, axes: Sequence[int] | None = None):
+        self.axes = axes
+
+    def fit(self, X) -> _Lp:
+        X = as_states(X, name="history")
+        self.dim_ = X.shape[1]
+        if self.axes is None:
+            self.axes_ = None
+            return self
+        axes = [int(a) for a in self.axes]
+        bad = [a for a in axes if not 0 <= a < self.dim_]
+        if not axes or bad or len(set(axes)) != len(axes):
+            raise IODAError(
+                f"axes must be distinct state axes in 0..{self.dim_ - 1}, got {list(self.axes)}"
+            )
+        self.axes_ = np.array(axes)
+        return self
+
+    def _embed(self, X: np.ndarray) -> np.ndarray:
+        return X if self.axes_ is None else X[:, self.axes_]
+
+
+class L1(_Lp):
+    """Manhattan distance, sum |s_i - s'_i| over ``axes``: the paper's choice.
+
+    Args:
+        axes: the state axes the distance compares (None: all).
+    """
 
     name: ClassVar[str] = "l1"
     p: ClassVar[float] = 1
 
-    def __init__(self):
-        pass
 
-    def _embed(self, X: np.ndarray) -> np.ndarray:
-        return X
+class L2(_Lp):
+    """Euclidean distance over ``axes``.
 
-
-class L2(Metric):
-    """Euclidean distance."""
+    Args:
+        axes: the state axes the distance compares (None: all).
+    """
 
     name: ClassVar[str] = "l2"
     p: ClassVar[float] = 2
-
-    def __init__(self):
-        pass
-
-    def _embed(self, X: np.ndarray) -> np.ndarray:
-        return X
 
 
 @hookimpl

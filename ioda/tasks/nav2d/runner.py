@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,6 +10,7 @@ from omegaconf import DictConfig
 from stable_baselines3 import SAC
 
 from ioda.bench.configs import artefact_cache, plugin_params
+from ioda.bench.inputs import load_history, require_file
 from ioda.core.build import build
 from ioda.core.controller import Controller, sb3_policy
 from ioda.core.history import History
@@ -38,26 +38,11 @@ class Context:
     expectation: UserExpectation
 
 
-def _file(value, default: Path, what: str, command: str) -> Path:
-    path = Path(value) if value else default
-    if not path.is_file():
-        raise IODAError(f"no {what} at {str(path)!r}; create it with: {command}")
-    return path
-
-
-def load_history(cfg: DictConfig) -> History:
-    """The task's history D, limited to ``task.history_rollouts`` rollouts when set."""
-    variant = cfg.task.variant
-    path = _file(cfg.task.history, history_path(variant), "history",
-                 f"python -m ioda.tasks.nav2d.collect --variant {variant} --out {history_path(variant)}")
-    history = History.load(path)
-    limit = cfg.task.history_rollouts
-    if limit is not None:
-        keep = np.isin(history.episode_ids, np.unique(history.episode_ids)[: int(limit)])
-        history = History(history.states[keep], history.episode_ids[keep],
-                          None if history.next_states is None else history.next_states[keep],
-                          None if history.actions is None else history.actions[keep])
-    return history
+def load_task_history(cfg: DictConfig) -> History:
+    """The variant's history D, limited to ``task.history_rollouts`` rollouts when set."""
+    default = history_path(cfg.task.variant)
+    command = f"python -m ioda.tasks.nav2d.collect --variant {cfg.task.variant} --out {default}"
+    return load_history(cfg.task.history, default, command, cfg.task.history_rollouts)
 
 
 def prepare(cfg: DictConfig) -> Context:
@@ -68,13 +53,13 @@ def prepare(cfg: DictConfig) -> Context:
     if cfg.user.name not in USERS:
         raise IODAError(f"nav2d has no user {cfg.user.name!r}; available: {', '.join(USERS)}")
     env = Nav2DEnv(variant, max_steps=int(cfg.task.max_steps))
-    history = load_history(cfg)
+    history = load_task_history(cfg)
     if history.dim != env.observation_space.shape[0]:
         raise IODAError(
             f"history states have dimension {history.dim}, but nav2d observations have "
             f"{env.observation_space.shape[0]}"
         )
-    policy_file = _file(cfg.task.policy, policy_path(variant), "policy",
+    policy_file = require_file(cfg.task.policy, policy_path(variant), "policy",
                         f"python -m ioda.tasks.nav2d.train --variant {variant} --out {policy_path(variant)}")
     policy = sb3_policy(SAC.load(policy_file, device="cpu"))
     step = None

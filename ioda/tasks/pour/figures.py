@@ -1,0 +1,178 @@
+"""The paper's Figs. 4 and 5 for the pour study, from ioda-bench job directories.
+
+* ``pour_trajectories.png`` (Fig. 5): the cup's path over the flower bed, seen from above,
+  one panel per user and condition, every trial of the panel drawn; the redder a point,
+  the longer the cup stood still there (capped at ``still_cap`` seconds).
+* ``pour_performance.png`` (Fig. 4): pour error (mean and 95% CI) and time on task (mean
+  and standard deviation, as in the paper) per condition, one group of bars per user.
+
+Usage::
+
+    python -m ioda.tasks.pour.figures outputs/paper_pour --out docs/img/pour
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+from ioda.bench.results import ARRAYS_NPZ, RESULTS_CSV, SUMMARY_JSON  # noqa: E402
+from ioda.core.files import atomic_path  # noqa: E402
+from ioda.report.stats import mean_ci  # noqa: E402
+from ioda.tasks.pour.model import BED_GOAL, BED_START, PourLayout  # noqa: E402
+from ioda.tasks.pour.trial import still_runs  # noqa: E402
+
+CONDITIONS = ("rl", "stop", "ioda")
+COLOURS = {"rl": "#c44e52", "stop": "#dd8452", "ioda": "#4c72b0"}
+
+
+def load_trials(root: str | Path) -> list[dict]:
+    """Every pour trial under ``root``: its results row plus ``trajectory`` and ``speed``."""
+    root = Path(root)
+    trials = []
+    for summary in sorted(root.rglob(SUMMARY_JSON)):
+        job = summary.parent
+        if not (job / RESULTS_CSV).exists():
+            continue
+        rows = pd.read_csv(job / RESULTS_CSV, keep_default_na=False, na_values=[""])
+        with np.load(job / ARRAYS_NPZ, allow_pickle=False) as arrays:
+            for i, row in enumerate(rows.to_dict("records")):
+                if row.get("task") != "pour" or f"trajectory_{i}" not in arrays:
+                    continue
+                trials.append({**row, "job": str(job), "trajectory": arrays[f"trajectory_{i}"],
+                               "speed": arrays[f"speed_{i}"]})
+    if not trials:
+        raise FileNotFoundError(f"no pour trials (results.csv + trajectories.npz) under {str(root)!r}")
+    return trials
+
+
+def _ok(trial: dict) -> bool:
+    err = trial.get("error")
+    return err is None or (isinstance(err, float) and math.isnan(err)) or str(err) == ""
+
+
+def _bed(ax, layout: PourLayout) -> None:
+    hx, hy = layout.bin_half_size
+    for x in layout.bin_x:
+        ax.add_patch(Rectangle((x - hx, layout.bin_y - hy), 2 * hx, 2 * hy, facecolor="#d8ead2",
+                               edgecolor="#4f7942", lw=0.8, zorder=0))
+    ax.scatter(*BED_START[:2], marker="o", s=25, color="k", zorder=4)
+    ax.scatter(*BED_GOAL[:2], marker="*", s=80, color="gold", edgecolor="k", zorder=4)
+
+
+def plot_trajectories(trials: list[dict], path: str | Path, still_cap: float = 2.0,
+                      users: list[str] | None = None) -> Path:
+    """Fig. 5: top view of every cup path, coloured by how long the cup stood still there."""
+    users = users or sorted({t["user"] for t in trials})
+    conditions = [c for c in CONDITIONS if any(t["condition"] == c for t in trials)]
+    layout = PourLayout(n_beads=0)
+    fig, axes = plt.subplots(len(users), len(conditions), squeeze=False, layout="constrained",
+                             figsize=(3.3 * len(conditions) + 0.9, 1.75 * len(users) + 0.5))
+    cmap = LinearSegmentedColormap.from_list("still", ["0.3", "#f4a582", "#b2182b", "#4a0010"])
+    norm = plt.Normalize(0.0, still_cap)
+    for r, user in enumerate(users):
+        for c, condition in enumerate(conditions):
+            ax = axes[r][c]
+            _bed(ax, layout)
+            panel = [t for t in trials if t["user"] == user and t["condition"] == condition
+                     and _ok(t)]
+            for t in panel:
+                xy = t["trajectory"][:, :2]
+                if len(xy) < 2:
+                    continue
+                still = np.minimum(still_runs(t["speed"]), still_cap)
+                segments = np.stack([xy[:-1], xy[1:]], axis=1)
+                colours = cmap(norm(still))
+                ax.add_collection(LineCollection(segments, colors=colours, lw=1.0, alpha=0.8,
+                                                 zorder=2))
+                stops = still > 0  # mark where it stood, so short stops show too
+                if stops.any():
+                    ax.scatter(xy[1:][stops, 0], xy[1:][stops, 1], c=still[stops], cmap=cmap,
+                               norm=norm, s=6 + 30 * norm(still[stops]), lw=0, zorder=3)
+            err = np.mean([t["pour_error"] for t in panel]) if panel else math.nan
+            ax.set_title(f"{user}: {condition} (n={len(panel)}, pour error {err:.0f} g)", fontsize=8)
+            ax.set_xlim(-0.7, 0.85)
+            ax.set_ylim(-0.35, 0.35)
+            ax.set_aspect("equal")
+            ax.tick_params(labelsize=6)
+            if r == len(users) - 1:
+                ax.set_xlabel("x along the bed (m)", fontsize=7)
+            if c == 0:
+                ax.set_ylabel("y (m)", fontsize=7)
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=norm)
+    fig.colorbar(sm, ax=axes, shrink=0.8, pad=0.01).set_label(
+        f"time the cup stood still there (s, capped at {still_cap:g})", fontsize=7)
+    fig.suptitle("pour (paper Fig. 5): cup paths over the five bins, start (dot) to goal (star)",
+                 fontsize=9)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_performance(trials: list[dict], path: str | Path) -> Path:
+    """Fig. 4: pour error (mean, 95% CI) and time on task (mean, SD) per condition and user."""
+    frame = pd.DataFrame([{k: v for k, v in t.items() if not isinstance(v, np.ndarray)}
+                          for t in trials if _ok(t)])
+    users = sorted(frame["user"].unique())
+    conditions = [c for c in CONDITIONS if c in set(frame["condition"])]
+    fig, axes = plt.subplots(2, 1, figsize=(1.6 + 1.4 * len(users) * len(conditions) / 2, 5.2))
+    width = 0.8 / max(len(conditions), 1)
+    for k, condition in enumerate(conditions):
+        for ax, column, spread in ((axes[0], "pour_error", "ci"), (axes[1], "time_on_task", "sd")):
+            means, bars = [], []
+            for user in users:
+                values = frame.loc[(frame["user"] == user) & (frame["condition"] == condition), column]
+                mean, half = mean_ci(values)
+                means.append(mean)
+                bars.append(half if spread == "ci" else float(np.std(values, ddof=1))
+                            if len(values) > 1 else 0.0)
+            xs = np.arange(len(users)) + (k - (len(conditions) - 1) / 2) * width
+            ax.bar(xs, means, width, yerr=[0 if math.isnan(b) else b for b in bars], capsize=3,
+                   color=COLOURS[condition], label=condition)
+    axes[0].set_ylabel("pour error (g)")
+    axes[0].set_title("pour error: mean and 95% CI (lower is better)", fontsize=9)
+    axes[1].set_ylabel("time on task (s)")
+    axes[1].set_title("time on task: mean and standard deviation", fontsize=9)
+    for ax in axes:
+        ax.set_xticks(range(len(users)), [f"user: {u}" for u in users], fontsize=8)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point; returns the exit code."""
+    parser = argparse.ArgumentParser(description="Figs. 4 and 5 of the pour study from a sweep")
+    parser.add_argument("source", type=Path, help="a run or sweep directory of task=pour jobs")
+    parser.add_argument("--out", type=Path, default=None, help="where to write (default: SOURCE)")
+    parser.add_argument("--still-cap", type=float, default=2.0,
+                        help="standing-still time (s) drawn reddest (the paper: 7.5)")
+    args = parser.parse_args(argv)
+    out = args.out or args.source
+    try:
+        trials = load_trials(args.source)
+    except FileNotFoundError as exc:
+        parser.exit(2, f"{exc}\n")
+    paths = [plot_trajectories(trials, out / "pour_trajectories.png", args.still_cap),
+             plot_performance(trials, out / "pour_performance.png")]
+    print(f"{len(trials)} trials -> " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

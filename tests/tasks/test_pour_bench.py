@@ -1,0 +1,323 @@
+"""The pour study inside ioda-bench: history, users, expectation, trials, runner, figures."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_module
+
+import ioda
+from ioda.bench.app import run
+from ioda.bench.configs import register_plugin_configs
+from ioda.core.controller import Controller
+from ioda.tasks.pour import runner
+from ioda.tasks.pour.env import PourEnv, pour_error
+from ioda.tasks.pour.expectation import UserExpectation
+from ioda.tasks.pour.history import CARRY_HISTORY, bed_carry, episode_goals
+from ioda.tasks.pour.model import BED_GOAL, BIN_X
+from ioda.tasks.pour.trial import SpillWatch, run_trial, still_runs
+from ioda.tasks.pour.users import ExpectationUser, ReactiveUser
+
+FAST = ["task.n_beads=20", "task.max_steps=40", "task.settle_s=0.1", "episodes=1",
+        "progress=false", "detector=knn"]
+SCALARS = {"pour_error", "bin_1_g", "bin_2_g", "bin_3_g", "bin_4_g", "bin_5_g", "time_on_task",
+           "reached_goal", "beads_lost", "beads_in_cup", "still_time", "ood_fraction",
+           "stopped_fraction", "ioda_ms_per_step", "expectation_deviation", "error", "tip"}
+
+
+@pytest.fixture
+def cfg_of(tmp_path):
+    register_plugin_configs()
+
+    def make(*overrides):
+        with initialize_config_module("ioda.conf", version_base="1.3"):
+            return compose("config", overrides=["task=pour", f"cache_dir={tmp_path / 'cache'}",
+                                                *overrides])
+
+    return make
+
+
+def read_rows(out) -> list[dict]:
+    with open(out / "results.csv") as f:
+        return list(csv.DictReader(f))
+
+
+class StillPolicy:
+    """The robot holds the cup where it is (all velocities zero)."""
+
+    def __call__(self, obs):
+        return np.zeros(4)
+
+
+def pour_in_place(user, n_beads=60, steps=60, x=0.0):
+    """Hold the cup still over ``x`` while ``user`` rolls the wrist; the trial's result."""
+    env = PourEnv(n_beads=n_beads, task="bed", max_steps=steps + 20)
+    env.reset(seed=0)
+    original = env.reset
+
+    def reset(**kwargs):
+        return original(**{**kwargs, "options": {"start": (x, 0.0, 0.3), "goal": BED_GOAL}})
+
+    env.reset = reset
+    controller = Controller(StillPolicy(), runner.PARTITION, "rl")
+    return run_trial(env, controller, user, steps, seed=0, settle_s=0.5), env
+
+
+# -- history and expectation ------------------------------------------------------------
+
+
+def test_shipped_history_is_small_float32_and_starts_with_the_bed_carry():
+    assert CARRY_HISTORY.stat().st_size < 2e6
+    with np.load(CARRY_HISTORY) as raw:
+        assert raw["states"].dtype == raw["next_states"].dtype == np.float32
+    history = ioda.History.load(CARRY_HISTORY)
+    assert history.dim == 8
+    assert history.n_episodes >= 200 and history.next_states is not None
+    assert np.abs(history.states[:, 3]).max() < np.radians(30)  # D never pours
+    np.testing.assert_allclose(episode_goals(CARRY_HISTORY)[0], BED_GOAL, atol=1e-6)
+    times = bed_carry(history=history).crossing_times(BIN_X)
+    assert np.all(np.diff(times) > 0) and times[-1] < 5.0
+
+
+def test_expectation_follows_d_and_flags_a_robot_that_stops():
+    history = ioda.History.load(CARRY_HISTORY)
+    exp = UserExpectation(history)
+    bed = np.flatnonzero(history.episode_ids == 0)[5:40]
+    s, s_next, a = history.states[bed], history.next_states[bed], history.actions[bed]
+    familiar = [exp.deviation(s[i], a[i, 3:], s_next[i]) for i in range(len(s))]
+    assert np.median(familiar) < 0.02
+    # The same states, but the robot froze: the user expected it to keep moving.
+    frozen = s.copy()
+    frozen[:, 4:7] = 0.0
+    stopped = [exp.deviation(s[i], a[i, 3:], frozen[i]) for i in range(len(s))]
+    assert np.median(stopped) > 10 * np.median(familiar)
+    w = exp.expected_next_state(s[0], [1.0])
+    assert w[3] == pytest.approx(s[0, 3] + 1.5 * 0.05) and w[7] == pytest.approx(1.0)
+
+
+# -- users ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("tip", [1.0, -1.0])
+def test_reactive_user_pours_into_the_bin_it_is_over_and_rolls_back(tip):
+    user = ReactiveUser(tip=tip, reaction_delay=2)
+    result, env = pour_in_place(user, x=0.0, steps=80)
+    assert result["bin_3_g"] >= 40  # the middle bin, the one under the cup
+    assert result["bin_3_g"] == max(result[f"bin_{i}_g"] for i in range(1, 6))
+    assert 2 in user.poured_bins
+    # Having poured, it rolled back below where beads flowed.
+    assert tip * result["roll_deg"][-1] < user.flow_deg - 5
+
+
+def test_expectation_user_pours_at_its_planned_time_and_returns_to_level():
+    user = ExpectationUser([1.5], pour_deg=92.0, pour_s=0.5)
+    result, _ = pour_in_place(user, steps=70)
+    roll = result["roll_deg"]
+    assert roll[:5].max() < 25  # still near level at the start
+    assert roll[25:40].max() > 80  # at the pour angle around t = 1.5 s
+    assert abs(roll[-1]) < 10  # back to level afterwards
+    assert result["bin_3_g"] >= 20
+
+
+def test_users_delay_and_noise_change_the_command():
+    obs = np.zeros(8)
+    info = {"cup_pos": np.array([-0.4, 0.0, 0.3]), "bin_mass_g": np.zeros(5),
+            "scale_g": np.zeros(5), "spilling": False}
+    late = ReactiveUser(reaction_delay=3)
+    assert late.act(obs, info)[0] > 0  # over the first bin: rolls toward the pour
+    far = {**info, "cup_pos": np.array([0.3, 0.0, 0.3])}
+    assert late.act(obs, far)[0] > 0  # it has not yet seen the cup move on
+    for _ in range(3):
+        late.act(obs, far)
+    assert late.pouring is False and late.poured_bins == [0]  # now it has: bin done
+    noisy = [ExpectationUser([2.0], noise=0.3, rng=np.random.default_rng(i)).act(obs, info)[0]
+             for i in range(5)]
+    assert np.std(noisy) > 0.05
+    with pytest.raises(ValueError, match="reaction_delay"):
+        ReactiveUser(reaction_delay=-1)
+    with pytest.raises(ValueError, match="reading"):
+        ReactiveUser(reading="eyes")
+
+
+# -- trial mechanics -------------------------------------------------------------------
+
+
+def test_spill_watch_holds_while_beads_leave_and_updates_once_per_step():
+    env = PourEnv(n_beads=30, task="bed", max_steps=200)
+    env.reset(seed=0, options={"start": (0.0, 0.0, 0.3)})
+    watch = SpillWatch(env, hold_steps=2)
+    flags = []
+    for _ in range(60):
+        _, _, _, _, info = env.step(np.array([0, 0, 0, 1.0], dtype=np.float32))
+        flags.append((watch(None), watch(None), info["spilling"]))
+    assert all(a == b for a, b, _ in flags)  # asking twice in a step changes nothing
+    spilling = np.array([s for _, _, s in flags])
+    held = np.array([a for a, _, _ in flags])
+    assert spilling.any() and np.all(held[spilling])  # holds whenever beads left this step
+    assert not held[:5].any()
+
+
+def test_still_runs_measures_each_spell():
+    np.testing.assert_allclose(still_runs(np.array([1, 0, 0, 1, 0])), [0, 0.1, 0.1, 0, 0.05])
+
+
+class NaNAt(gym.Wrapper):
+    """Poison the simulation's velocities just before step ``at`` (forces a divergence)."""
+
+    def __init__(self, env, at: int):
+        super().__init__(env)
+        self.at, self.count = at, 0
+
+    def reset(self, **kwargs):
+        self.count = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        self.count += 1
+        if self.count == self.at:
+            self.env.unwrapped.data.qvel[0] = np.nan
+        return self.env.step(action)
+
+
+def test_a_diverging_simulation_is_recorded_in_the_row(cfg_of, tmp_path, monkeypatch):
+    make_env = runner.make_env
+    monkeypatch.setattr(runner, "make_env", lambda cfg: NaNAt(make_env(cfg), at=10))
+    summary = run(cfg_of("condition=rl", *FAST), tmp_path / "out")
+    (row,) = read_rows(tmp_path / "out")
+    assert "diverged" in row["error"] and row["steps"] == "9"
+    assert summary["errors"] == 1
+
+
+# -- the bench app ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("condition", ["rl", "stop", "ioda"])
+def test_each_condition_runs_through_the_app_and_writes_complete_results(cfg_of, tmp_path,
+                                                                         condition):
+    summary = run(cfg_of(f"condition={condition}", "user=reactive", *FAST), tmp_path / "out")
+    (row,) = read_rows(tmp_path / "out")
+    assert row["task"] == "pour" and row["condition"] == condition and row["error"] == ""
+    assert SCALARS <= set(row)
+    bins = [float(row[f"bin_{i}_g"]) for i in range(1, 6)]
+    assert float(row["pour_error"]) == pytest.approx(pour_error(bins))
+    assert float(row["time_on_task"]) == pytest.approx(int(row["steps"]) * 0.05)
+    with np.load(tmp_path / "out" / "trajectories.npz") as arrays:
+        assert arrays["trajectory_0"].shape == (int(row["steps"]) + 1, 3)
+        assert arrays["speed_0"].shape == (int(row["steps"]),)
+    saved = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert saved["summary"] == summary
+    assert (float(row["ood_fraction"]) > 0) == (condition == "ioda")
+
+
+def test_stop_holds_the_cup_while_beads_pour(cfg_of, tmp_path):
+    cfg = cfg_of("condition=stop", "user=reactive", "user.noise=0.0", "user.tip=-1",
+                 "task.n_beads=60", "task.max_steps=120", "task.settle_s=0.1", "episodes=1",
+                 "progress=false")
+    ctx = runner.prepare(cfg)
+    result = runner.run_trial(ctx, cfg, 0)
+    stopped, x = result["stopped"], result["trajectory"][:, 0]
+    dx = np.abs(np.diff(x))
+    assert stopped.sum() >= 5
+    # The first stopped step still decelerates; after that the cup stands (x barely moves).
+    holding = stopped & np.concatenate([[False], stopped[:-1]])
+    assert np.median(dx[holding]) < 1e-3
+    assert np.median(dx[~stopped]) > 5e-3
+    assert 0 < result["stopped_fraction"] < 1
+
+
+@pytest.mark.parametrize("kind", ["detector", "metric", "search"])
+def test_every_registered_plugin_runs_a_pour_trial(cfg_of, tmp_path, kind):
+    for name in ioda.registry(kind):
+        overrides = ["condition=ioda", "task.n_beads=0", "task.max_steps=25", "task.settle_s=0.05",
+                     "task.history_rollouts=30", "episodes=1", "progress=false", "detector=knn",
+                     f"{kind}={name}"]
+        if name == "deep_svdd":
+            overrides.append("detector.epochs=2")
+        if name == "learned":
+            overrides.append("metric.epochs=2")
+        summary = run(cfg_of(*overrides), tmp_path / f"{kind}_{name}")
+        assert summary["errors"] == 0 and 0 <= summary["ood_fraction"] <= 1, (kind, name)
+        if kind != "detector" or name in ("knn", "deep_svdd"):
+            # By 25 steps the user has rolled the cup far past anything in D. (iforest and
+            # HBOS score one feature far out of range like the most extreme training value,
+            # so they may never flag the pour; they must run, not detect.)
+            assert summary["ood_fraction"] > 0, (kind, name)
+
+
+def test_distance_detectors_flag_a_tilted_cup():
+    history = ioda.History.load(CARRY_HISTORY)
+    tilted = np.repeat(history.states[20:21], 3, axis=0)
+    tilted[:, 3] = np.radians([45.0, 90.0, 120.0])
+    for name in ("knn", "deep_svdd"):
+        detector = ioda.create("detector", name).fit(history.states)
+        assert detector.predict(tilted).all(), name
+
+
+def test_a_missing_policy_or_history_names_the_command(cfg_of, tmp_path):
+    with pytest.raises(ioda.IODAError, match="python -m ioda.tasks.pour.train"):
+        run(cfg_of(f"task.policy={tmp_path / 'none.zip'}", *FAST), tmp_path / "a")
+    with pytest.raises(ioda.IODAError, match="python -m ioda.tasks.pour.history"):
+        run(cfg_of(f"task.history={tmp_path / 'none.npz'}", *FAST), tmp_path / "b")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_a_history_of_the_wrong_dimension_is_refused(cfg_of, tmp_path):
+    path = ioda.History(np.zeros((10, 3))).save(tmp_path / "h.npz")
+    with pytest.raises(ioda.IODAError, match="dimension 3, but pour observations have 8"):
+        run(cfg_of(f"task.history={path}", *FAST), tmp_path / "out")
+
+
+@pytest.mark.parametrize(
+    ("override", "match"),
+    [
+        ("task.n_beads=5000", "does not fit in the cup"),
+        ("task.bin_x=[0.0,0.1]", "overlap"),
+        ("task.bin_x=[0.0,0.7]", "never reaches bin"),
+        ("task.n_beads=-3", "n_beads"),
+        ("user=x_position", "pour has no user 'x_position'"),
+        ("+user.pour_angle=80", "takes no option"),
+        ("+user.tip=2", "user.tip"),
+        ("user=reactive", None),
+    ],
+)
+def test_bad_task_or_user_settings_fail_in_prepare(cfg_of, tmp_path, override, match):
+    cfg = cfg_of(*FAST, override)
+    if match is None:  # the control: this one is fine
+        assert runner.prepare(cfg).crossing_times.shape == (5,)
+        return
+    with pytest.raises(ioda.IODAError, match=match):
+        runner.prepare(cfg)
+
+
+# -- figures -------------------------------------------------------------------------------
+
+
+def test_figures_cli_draws_both_pictures(cfg_of, tmp_path):
+    from ioda.tasks.pour.figures import main
+
+    for condition in ("rl", "stop"):
+        run(cfg_of(f"condition={condition}", *FAST), tmp_path / "sweep" / condition)
+    assert main([str(tmp_path / "sweep"), "--out", str(tmp_path / "fig")]) == 0
+    for name in ("pour_trajectories.png", "pour_performance.png"):
+        assert (tmp_path / "fig" / name).stat().st_size > 10_000
+
+
+# -- slow ------------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_one_full_trial_with_every_bead(cfg_of, tmp_path):
+    run(cfg_of("condition=ioda", "user=expectation", "episodes=1", "progress=false"),
+        tmp_path / "out")
+    (row,) = read_rows(tmp_path / "out")
+    assert row["error"] == "" and int(row["steps"]) <= 1200
+    grams = sum(float(row[f"bin_{i}_g"]) for i in range(1, 6))
+    assert int(row["beads_in_cup"]) < 200  # the user poured
+    # Every bead is in a bin, on the floor, in the cup, or still on its way down.
+    assert grams / 2 + int(row["beads_lost"]) + int(row["beads_in_cup"]) <= 200
+    assert float(row["pour_error"]) == pytest.approx(
+        pour_error([float(row[f"bin_{i}_g"]) for i in range(1, 6)]))
