@@ -126,3 +126,12 @@ def test_the_search_that_ran_is_in_the_results(cfg_of, tmp_path):
     with open(tmp_path / "out" / "results.csv") as f:
         row = next(csv.DictReader(f))
     assert row["search_used"] == "faiss" and row["search_fallback"] == ""
+
+
+@pytest.mark.parametrize("experiment", ["paper_nav2d", "paper_pour", "compare_nav2d", "compare_all"])
+def test_experiment_presets_compose_as_sweeps(experiment):
+    register_plugin_configs()
+    with initialize_config_module("ioda.conf", version_base="1.3"):
+        cfg = compose("config", overrides=[f"+experiment={experiment}"], return_hydra_config=True)
+    assert str(cfg.hydra.mode) == "RunMode.MULTIRUN"
+    assert cfg.hydra.sweeper.params
