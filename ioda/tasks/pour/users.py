@@ -104,7 +104,9 @@ class ExpectationUser(PourUser):
         hold_deg: roll the user returns to between pours (deg).
         speed: roll speed toward and away from the pour angle (fraction of the full rate).
         lead_s: how much earlier than the crossing each window is centred (s).
-        noise, reaction_delay, rng: see :class:`PourUser`.
+        noise: std of the command noise (see :class:`PourUser`).
+        reaction_delay: steps between seeing and acting (see :class:`PourUser`).
+        rng: random generator of the noise.
 
     Example:
         >>> user = ExpectationUser([0.3, 0.9], pour_deg=80.0)
@@ -170,7 +172,9 @@ class ReactiveUser(PourUser):
         over_frac: how deep over a bin (fraction of ``bin_half``) the cup must be to pour.
         reading: info key of the bins' readings: ``"bin_mass_g"`` (counted) or ``"scale_g"``.
         direction: +1 when the cup travels toward +x, -1 toward -x.
-        noise, reaction_delay, rng: see :class:`PourUser`.
+        noise: std of the command noise (see :class:`PourUser`).
+        reaction_delay: steps between seeing and acting (see :class:`PourUser`).
+        rng: random generator of the noise.
     """
 
     def __init__(self, bin_x: Sequence[float] = BIN_X, bin_half: float = 0.08,
