@@ -44,7 +44,7 @@ def test_a_failing_job_is_recorded_and_the_others_still_report(tmp_path):
     assert set(collected["variant"]) == {"leave_penalty", "bogus"}
     report = (tmp_path / "sweep" / "report" / "report.md").read_text()
     assert "Failed jobs" in report and "unknown nav2d variant 'bogus'" in report
-    assert "![nav2d trajectories](nav2d_fig2.png)" in report
+    assert "![nav2d: nav2d_fig2](nav2d_fig2.png)" in report
     assert (tmp_path / "sweep" / "report" / "nav2d_fig2.png").stat().st_size > 0
 
 

@@ -16,7 +16,8 @@ from ioda.report.report import write_report
 
 COLLECTED_CSV = "results.csv"
 # task -> (module, function(frame, sweep_root, out_dir) -> picture path(s) or None)
-TASK_FIGURES = {"nav2d": ("ioda.tasks.nav2d.figure", "report_figures")}
+TASK_FIGURES = {"nav2d": ("ioda.tasks.nav2d.figure", "report_figures"),
+                "pour": ("ioda.tasks.pour.figures", "report_figures")}
 
 
 def task_figures(frame: pd.DataFrame, root: Path, out: Path) -> dict[str, list[Path]]:

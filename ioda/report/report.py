@@ -148,7 +148,7 @@ def write_report(frame: pd.DataFrame, out_dir: str | Path,
         task_frame = task_frame.assign(label=task_frame.apply(label, axis=1))
         parts += [f"## {task}", ""]
         for picture in (figures or {}).get(task, []):
-            parts += [f"![{task} trajectories]({Path(picture).name})", ""]
+            parts += [f"![{task}: {Path(picture).stem}]({Path(picture).name})", ""]
         for setting, group in _settings(task_frame):
             slug = _slug(f"{task}_{setting}")
             parts += [f"### {setting}", "", combination_table(group, spec), ""]

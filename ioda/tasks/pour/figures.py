@@ -155,6 +155,17 @@ def plot_performance(trials: list[dict], path: str | Path) -> Path:
     return Path(path)
 
 
+def report_figures(frame: pd.DataFrame, root: str | Path, out_dir: str | Path) -> list[Path]:
+    """The pictures ``ioda-report`` adds to a sweep's report: Figs. 5 and 4 of the study."""
+    try:
+        trials = load_trials(root)
+    except FileNotFoundError:
+        return []
+    out_dir = Path(out_dir)
+    return [plot_trajectories(trials, out_dir / "pour_trajectories.png"),
+            plot_performance(trials, out_dir / "pour_performance.png")]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point; returns the exit code."""
     parser = argparse.ArgumentParser(description="Figs. 4 and 5 of the pour study from a sweep")
