@@ -84,42 +84,33 @@ class IODA:
             ``score`` ``(n,)``, ``distance`` ``(n,)`` and ``index`` ``(n,)`` of the imagined
             state (NaN and -1 for in-distribution rows).
         """
-        # Validate once; the components' private methods then skip their own checks.
-        X = as_states(states, self.dim)
-        n = len(X)
-        detector = self.detector
-        if self._shared:
-            dist, idx = self.search._query(X, detector.k)
-            score = detector.score_from_distances(dist)
-            ood = score > detector.threshold_
-            n_ood = np.count_nonzero(ood)
-            dist, idx = dist[:, 0], idx[:, 0]
-        else:
-            score = detector._score(X)
-            ood = score > detector.threshold_
-            n_ood = np.count_nonzero(ood)
-            if n_ood == n:  # every row (the usual single OOD state): no masking needed
-                dist, idx = self.search._query(X, 1)
-                dist, idx = dist[:, 0], idx[:, 0]
-            elif n_ood:
-                dist, idx = self.search._query(X[ood], 1)
-        # The hot path (one state, in or out of distribution) skips the masked writes.
+        X = as_states(states, self.dim)  # validated once: the components' private methods skip it
+        # Line 2 of Algorithm 1: is s out of distribution?
+        score, nearest = self._detect(X)
+        ood = score > self.detector.threshold_
+        n_ood = np.count_nonzero(ood)
+        distance, index = _unprojected(len(X))
         if n_ood == 0:
-            distance, index = _unprojected(n)
             return X, ood, {"score": score, "distance": distance, "index": index}
-        if n_ood == n:
-            distance = np.array(dist, dtype=np.float64)
-            index = np.array(idx, dtype=np.int64)
-            return self.history.states[index], ood, {
-                "score": score, "distance": distance, "index": index}
-        distance, index = _unprojected(n)
-        if self._shared:
-            distance[ood], index[ood] = dist[ood], idx[ood]
-        else:
+        # Line 3: s <- argmin_{s' in D} d(s, s'), for the OOD rows only.
+        if nearest is None:
+            dist, idx = self.search._query(X if n_ood == len(X) else X[ood], 1)
             distance[ood], index[ood] = dist[:, 0], idx[:, 0]
-        out = X.copy()
-        out[ood] = self.history.states[index[ood]]
+        else:
+            distance[ood], index[ood] = nearest[0][ood], nearest[1][ood]
+        if n_ood == len(X):
+            out = self.history.states[index]
+        else:
+            out = X.copy()
+            out[ood] = self.history.states[index[ood]]
         return out, ood, {"score": score, "distance": distance, "index": index}
+
+    def _detect(self, X: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+        """OOD scores, and each row's nearest state of D when the detector found it on the way."""
+        if self._shared:  # knn: one query gives the score and the projection
+            dist, idx = self.search._query(X, self.detector.k)
+            return self.detector.score_from_distances(dist), (dist[:, 0], idx[:, 0])
+        return self.detector._score(X), None
 
 
 def _unprojected(n: int) -> tuple[np.ndarray, np.ndarray]:
