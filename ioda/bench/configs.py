@@ -7,8 +7,11 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from ioda.core.build import build
 from ioda.core.cache import ArtefactCache
+from ioda.core.history import History
 from ioda.core.plugins import registry
+from ioda.core.step import IODA
 
 PLUGIN_GROUPS = ("detector", "metric", "search")
 
@@ -40,3 +43,13 @@ def plugin_params(node: DictConfig) -> dict[str, Any]:
 def artefact_cache(cfg: DictConfig) -> ArtefactCache | None:
     """The run's shared cache of fitted artefacts (``cache_dir``), or None when disabled."""
     return ArtefactCache(cfg.cache_dir) if cfg.get("cache_dir") else None
+
+
+def build_step(cfg: DictConfig, history: History) -> IODA | None:
+    """The IODA step the config names, fitted on ``history``; None unless condition is ioda."""
+    if cfg.condition.name != "ioda":
+        return None
+    return build(history, cfg.detector.name, cfg.metric.name, cfg.search.name,
+                 detector_params=plugin_params(cfg.detector),
+                 metric_params=plugin_params(cfg.metric),
+                 search_params=plugin_params(cfg.search), cache=artefact_cache(cfg))

@@ -9,9 +9,8 @@ import numpy as np
 from omegaconf import DictConfig
 from stable_baselines3 import SAC
 
-from ioda.bench.configs import artefact_cache, plugin_params
+from ioda.bench.configs import build_step
 from ioda.bench.inputs import load_history, require_file
-from ioda.core.build import build
 from ioda.core.controller import Controller, sb3_policy
 from ioda.core.history import History
 from ioda.core.partition import Partition
@@ -62,12 +61,7 @@ def prepare(cfg: DictConfig) -> Context:
     policy_file = require_file(cfg.task.policy, policy_path(variant), "policy",
                         f"python -m ioda.tasks.nav2d.train --variant {variant} --out {policy_path(variant)}")
     policy = sb3_policy(SAC.load(policy_file, device="cpu"))
-    step = None
-    if cfg.condition.name == "ioda":
-        step = build(history, cfg.detector.name, cfg.metric.name, cfg.search.name,
-                     detector_params=plugin_params(cfg.detector),
-                     metric_params=plugin_params(cfg.metric),
-                     search_params=plugin_params(cfg.search), cache=artefact_cache(cfg))
+    step = build_step(cfg, history)
     return Context(env, policy, history, step, UserExpectation(history, env))
 
 

@@ -20,9 +20,8 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from ioda.bench.configs import artefact_cache, plugin_params
+from ioda.bench.configs import build_step
 from ioda.bench.inputs import load_history, require_file
-from ioda.core.build import build
 from ioda.core.controller import CONDITIONS, Controller, sb3_policy
 from ioda.core.history import History
 from ioda.core.partition import Partition
@@ -149,12 +148,7 @@ def prepare(cfg: DictConfig) -> Context:
     from ioda.tasks.pour.train import load_carry_policy
 
     policy = sb3_policy(load_carry_policy(policy_file))
-    step = None
-    if cfg.condition.name == "ioda":
-        step = build(history, cfg.detector.name, cfg.metric.name, cfg.search.name,
-                     detector_params=plugin_params(cfg.detector),
-                     metric_params=plugin_params(cfg.metric),
-                     search_params=plugin_params(cfg.search), cache=artefact_cache(cfg))
+    step = build_step(cfg, history)
     hold = cfg.task.get("stop_hold_steps", 2)
     if not isinstance(hold, int) or hold < 1:
         raise IODAError(f"task.stop_hold_steps={hold!r} must be a positive integer")
