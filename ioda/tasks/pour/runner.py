@@ -32,6 +32,7 @@ from ioda.tasks.pour.env import CONTROL_DT, PourEnv
 from ioda.tasks.pour.expectation import UserExpectation
 from ioda.tasks.pour.history import CARRY_HISTORY, HISTORY_COMMAND, bed_carry
 from ioda.tasks.pour.model import BIN_TARGET_G, BIN_X
+from ioda.tasks.pour.train import load_carry_policy
 from ioda.tasks.pour.trial import SpillWatch
 from ioda.tasks.pour.trial import run_trial as run_pour_trial
 from ioda.tasks.pour.users import ExpectationUser, PourUser, ReactiveUser
@@ -145,8 +146,6 @@ def prepare(cfg: DictConfig) -> Context:
                         "expectation user cannot time its pours (check task.bin_x)")
     policy_file = require_file(cfg.task.policy, CARRY_POLICY, "policy",
                                 f"python -m ioda.tasks.pour.train --out {cfg.task.policy or CARRY_POLICY}")
-    from ioda.tasks.pour.train import load_carry_policy
-
     policy = sb3_policy(load_carry_policy(policy_file))
     step = build_step(cfg, history)
     hold = cfg.task.get("stop_hold_steps", 2)
