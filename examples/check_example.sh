@@ -26,8 +26,8 @@ pip_install() {
 }
 # torch first, pinned: a looser requirement would pull a multi-GB CUDA build.
 pip_install torch==2.13.0
-step "pip install -e $REPO[dev]"
-pip_install -e "$REPO[dev]" torch==2.13.0
+step "pip install -e $REPO"
+pip_install -e "$REPO" pytest torch==2.13.0
 step "pip install $REPO/examples/ioda-zscore"
 # Built from a copy, so the check leaves no build/ folder in the source tree.
 cp -r "$REPO/examples/ioda-zscore" "$TMP/ioda-zscore"

@@ -2,14 +2,19 @@
 
 from ioda.core.base import Detector, Metric, Search
 from ioda.core.build import build
-from ioda.core.controller import CONDITIONS, Controller, sb3_policy
+from ioda.core.controller import CONDITIONS, Controller, EpisodePredicate, sb3_policy
+from ioda.core.episode import Episode, User, run_episode
+from ioda.core.expectation import UserExpectation
 from ioda.core.history import History
 from ioda.core.hookspecs import hookimpl
 from ioda.core.partition import Partition
 from ioda.core.plugins import create, get_plugin, registry
 from ioda.core.step import IODA
+from ioda.core.task import Task, TaskSetup, Trial
 from ioda.core.validation import IODAError, NotFittedError
 from ioda.core.wrapper import PartitionedControl
+
+import ioda.tasks  # noqa: E402, F401  (registers the built-in tasks' envs with gymnasium)
 
 __version__ = "0.1.0"
 
@@ -18,6 +23,8 @@ __all__ = [
     "IODA",
     "Controller",
     "Detector",
+    "Episode",
+    "EpisodePredicate",
     "History",
     "IODAError",
     "Metric",
@@ -25,10 +32,16 @@ __all__ = [
     "Partition",
     "PartitionedControl",
     "Search",
+    "Task",
+    "TaskSetup",
+    "Trial",
+    "User",
+    "UserExpectation",
     "build",
     "create",
     "get_plugin",
     "hookimpl",
     "registry",
+    "run_episode",
     "sb3_policy",
 ]

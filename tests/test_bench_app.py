@@ -6,7 +6,6 @@ import json
 import pytest
 from hydra import compose, initialize_config_module
 from hydra.errors import ConfigCompositionException, MissingConfigException
-from omegaconf.errors import ConfigKeyError
 
 import ioda
 from ioda.bench.app import run
@@ -34,14 +33,34 @@ def test_every_plugin_is_a_config_choice_that_instantiates(cfg_of, kind):
         assert isinstance(ioda.create(kind, name, **plugin_params(cfg[kind])), ioda.registry(kind)[name])
 
 
-@pytest.mark.parametrize("group", ["task", "condition", "user"])
-def test_every_yaml_group_option_composes(cfg_of, group):
+def test_every_condition_option_composes(cfg_of):
     from importlib.resources import files
 
-    options = [p.stem for p in (files("ioda.conf") / group).iterdir() if p.name.endswith(".yaml")]
-    assert options
+    options = [p.stem for p in (files("ioda.conf") / "condition").iterdir() if p.name.endswith(".yaml")]
+    assert sorted(options) == sorted(ioda.CONDITIONS)
     for option in options:
-        assert cfg_of(f"{group}={option}")[group].name
+        assert cfg_of(f"condition={option}").condition.name == option
+
+
+@pytest.mark.parametrize("task", list(ioda.registry("task")))
+def test_every_task_and_each_of_its_users_compose_and_instantiate(cfg_of, task):
+    from ioda.bench.configs import task_users, user_factory
+
+    cls = ioda.registry("task")[task]
+    default = cfg_of(f"task={task}")
+    assert default.task.name == task and default.user.name == cls.default_user
+    users = task_users(task)
+    assert cls.default_user in users
+    for user in users:
+        cfg = cfg_of(f"task={task}", f"user={user}")
+        assert cfg.user.task == task and callable(user_factory(cfg))
+
+
+def test_a_user_of_another_task_is_refused_listing_the_tasks_users(cfg_of):
+    from ioda.bench.configs import user_factory
+
+    with pytest.raises(ioda.IODAError, match="task 'nav2d' has no user 'reactive'.*nav2d users: x_position"):
+        user_factory(cfg_of("task=nav2d", "user=reactive"))
 
 
 @pytest.mark.parametrize("condition", ["rl", "stop", "ioda"])
@@ -100,8 +119,9 @@ def test_a_history_of_the_wrong_dimension_is_refused(cfg_of, tmp_path):
 def test_an_unknown_variant_or_user_is_refused(cfg_of, tmp_path):
     with pytest.raises(ioda.IODAError, match="unknown nav2d variant 'c'; available: leave_penalty, return"):
         run(cfg_of("task.variant=c", *FAST), tmp_path / "out")
-    with pytest.raises((ioda.IODAError, ConfigKeyError, MissingConfigException)):
+    with pytest.raises(ioda.IODAError, match="nav2d users: x_position"):
         run(cfg_of("user=reactive", *FAST), tmp_path / "out")
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow

@@ -8,49 +8,51 @@ Example::
 
 from __future__ import annotations
 
-import importlib
 import logging
+import sys
 import traceback
 from pathlib import Path
 from typing import Any
 
 import hydra
-import torch
+import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from ioda.bench.configs import register_plugin_configs
-from ioda.bench.results import read_complete, write_error, write_results
-from ioda.core.validation import IODAError
+from ioda.bench.configs import build_step, register_plugin_configs, user_factory
+from ioda.core.controller import Controller
+from ioda.core.episode import run_episode
+from ioda.core.plugins import get_plugin
+from ioda.core.results import read_complete, write_error, write_results
+from ioda.core.wrapper import PartitionedControl
 
-TASKS = {"nav2d": "ioda.tasks.nav2d.runner", "pour": "ioda.tasks.pour.runner"}
 RUN_OPTIONS = ("resume", "progress")
 log = logging.getLogger("ioda.bench")
 
 
-def task_module(name: str):
-    """The runner module of task ``name``: ``prepare(cfg)`` and ``run_trial(ctx, cfg, i)``."""
-    if name not in TASKS:
-        raise IODAError(f"unknown task {name!r}; available: {', '.join(TASKS)}")
-    return importlib.import_module(TASKS[name])
-
-
 def config_columns(cfg: DictConfig) -> dict[str, Any]:
-    """The config choices that identify a trial, as result columns."""
-    return {"task": cfg.task.name, "variant": cfg.task.get("variant"),
-            "condition": cfg.condition.name, "detector": cfg.detector.name,
-            "metric": cfg.metric.name, "search": cfg.search.name, "user": cfg.user.name,
-            "seed": cfg.seed}
+    """The config choices that identify a trial, as result columns.
+
+    Besides the groups, each of the task's ``settings`` keys (nav2d's ``variant``) is a
+    column of its own.
+    """
+    task = get_plugin("task", cfg.task.name)
+    columns: dict[str, Any] = {"task": cfg.task.name}
+    columns.update({key: cfg.task.get(key) for key in task.settings})
+    columns.update({"condition": cfg.condition.name, "detector": cfg.detector.name,
+                    "metric": cfg.metric.name, "search": cfg.search.name,
+                    "user": cfg.user.name, "seed": cfg.seed})
+    return columns
 
 
 def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
-    """Run ``cfg.episodes`` trials and write results into ``out_dir``; returns the summary.
+    """Run ``cfg.episodes`` episodes and write results into ``out_dir``; returns the summary.
 
-    Everything that can fail on bad input (files, dimensions, names) fails in
-    ``prepare``, before the first trial. With ``resume=true``, a complete earlier run of
-    the same config in ``out_dir`` is returned without running again.
+    Everything that can fail on bad input (files, dimensions, names) fails in the
+    task's ``setup``, before the first episode. With ``resume=true``, a complete earlier
+    run of the same config in ``out_dir`` is returned without running again.
     """
     config = OmegaConf.to_container(cfg, resolve=True)
     for key in RUN_OPTIONS:  # how to run, not what: excluded from the identity of a result
@@ -58,18 +60,33 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
     if cfg.resume and (done := read_complete(out_dir, config)) is not None:
         log.info("resume: %s already holds complete results; skipped", out_dir)
         return done
+    import torch  # here, not at the top: `ioda-bench --help` stays fast
+
     torch.set_num_threads(1)
-    task = task_module(cfg.task.name)
-    ctx = task.prepare(cfg)
+    task = get_plugin("task", cfg.task.name)()
+    make_user = user_factory(cfg)
+    setup = task.setup(cfg.task)
+    # The first episode's trial builds the user: bad user options fail now, before fitting.
+    task.trial(setup, make_user, np.random.default_rng([int(cfg.seed), 0]), seed=int(cfg.seed),
+               episode=0)
+    step = build_step(cfg, setup.history)
     columns = config_columns(cfg)
-    step = getattr(ctx, "step", None)
-    if step is not None:  # which search really ran (ioda.build may fall back to brute force)
+    if step is not None:  # what really ran (ioda.build may fall back to brute force)
         columns["search_used"] = step.search.name
         columns["search_fallback"] = step.search_fallback or ""
+    controller = Controller(setup.policy, setup.partition, cfg.condition.name, ioda=step,
+                            failure=setup.failure)
+    env = PartitionedControl(setup.env, controller)
     rows = []
     for episode in tqdm(range(cfg.episodes), desc=f"{cfg.task.name}/{cfg.condition.name}",
                         disable=not cfg.progress):
-        rows.append({**columns, "episode": episode, **task.run_trial(ctx, cfg, episode)})
+        rng = np.random.default_rng([int(cfg.seed), episode])
+        trial = task.trial(setup, make_user, rng, seed=int(cfg.seed), episode=episode)
+        record = run_episode(env, trial.user, setup.max_steps, seed=trial.reset_seed,
+                             options=trial.reset_options, expectation=setup.expectation,
+                             succeeded=trial.succeeded)
+        rows.append({**columns, "episode": episode, **record.summary(),
+                     **task.results(setup, trial, record)})
     return write_results(out_dir, rows, config)
 
 
@@ -100,9 +117,14 @@ def _main(cfg: DictConfig) -> None:
 
 
 def main() -> None:
-    """Console entry point: register plugin configs, then hand over to Hydra."""
+    """Console entry point: register plugin configs, hand over to Hydra, exit 1 if a sweep job failed."""
     register_plugin_configs()
+    from ioda.bench.callbacks import SweepFailures
+
+    SweepFailures.failed.clear()
     _main()
+    if SweepFailures.failed:
+        sys.exit(1)
 
 
 if __name__ == "__main__":

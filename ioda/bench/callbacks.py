@@ -1,13 +1,17 @@
-"""A Hydra callback that reports each finished job of a sweep, with its status."""
+"""Hydra callbacks: each finished job of a sweep is reported, and failed jobs are counted."""
 
 from __future__ import annotations
 
+import json
 import logging
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
 from hydra.core.utils import JobReturn, JobStatus
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
+
+from ioda.core.results import ERROR_JSON
 
 log = logging.getLogger("ioda.bench")
 
@@ -20,7 +24,32 @@ class JobProgress(Callback):
 
     def on_job_end(self, config: DictConfig, job_return: JobReturn, **kwargs: Any) -> None:
         self.finished += 1
-        status = "finished" if job_return.status == JobStatus.COMPLETED else "failed"
+        failed = job_return.status != JobStatus.COMPLETED or (
+            Path(config.hydra.runtime.output_dir) / ERROR_JSON).exists()
         overrides = " ".join(job_return.overrides or [])
         log.info("job %s %s (%d done in this process): %s", config.hydra.job.get("num", "-"),
-                 status, self.finished, overrides)
+                 "failed" if failed else "finished", self.finished, overrides)
+
+
+class SweepFailures(Callback):
+    """After a multirun, list the jobs that left an ``error.json``; ``ioda-bench`` then exits 1.
+
+    Jobs record their failure in their own folder and let the sweep go on, whichever
+    launcher ran them (in this process, in joblib workers or on a cluster), so the sweep
+    folder is what this reads.
+    """
+
+    failed: ClassVar[list[str]] = []
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep = Path(config.hydra.sweep.dir)
+        for path in sorted(sweep.rglob(ERROR_JSON)):
+            try:
+                error = json.loads(path.read_text())["error"]
+            except (OSError, ValueError, KeyError):
+                error = "unreadable error.json"
+            SweepFailures.failed.append(f"{path.parent.relative_to(sweep)}: {error}")
+        if SweepFailures.failed:
+            print(f"{len(SweepFailures.failed)} job(s) of the sweep failed:")
+            for line in SweepFailures.failed:
+                print(f"  {line.splitlines()[0]}")

@@ -1,12 +1,12 @@
 # ioda-bench: compose task x condition x detector x metric x search x user.
-# detector/metric/search options come from the registered plugins' own defaults.
+# detector/metric/search options come from the registered plugins' own defaults; each
+# task brings its own config node, its users (the `user` group) and its presets.
 defaults:
   - task: nav2d
   - condition: ioda
   - detector: deep_svdd
   - metric: l1
   - search: kdtree
-  - user: auto
   - _self_
 
 seed: 0
@@ -19,6 +19,8 @@ hydra:
   callbacks:
     job_progress:
       _target_: ioda.bench.callbacks.JobProgress
+    sweep_failures:
+      _target_: ioda.bench.callbacks.SweepFailures
   job:
     chdir: false
   run:

@@ -16,6 +16,20 @@ Policy = Callable[[np.ndarray], np.ndarray]
 CONDITIONS = ("rl", "stop", "ioda")
 
 
+class EpisodePredicate:
+    """A failure predicate with per-episode state: ``reset()`` at each episode's start.
+
+    Subclass it when the STOP condition's predicate remembers earlier steps; the
+    controller resets it whenever the env is reset through [ioda.PartitionedControl][].
+    """
+
+    def reset(self) -> None:
+        """Forget the last episode."""
+
+    def __call__(self, obs) -> bool:
+        raise NotImplementedError
+
+
 def sb3_policy(model) -> Policy:
     """Adapt a stable-baselines3 model to an ``obs -> action`` callable (deterministic)."""
     return lambda obs: model.predict(obs, deterministic=True)[0]
@@ -47,6 +61,11 @@ class Controller:
             raise IODAError("condition 'stop' needs a failure predicate (failure=obs -> bool)")
         self.policy, self.partition, self.condition = policy, partition, condition
         self.ioda, self.failure = ioda, failure
+
+    def reset(self) -> None:
+        """Start an episode: reset the failure predicate when it keeps per-episode state."""
+        if isinstance(self.failure, EpisodePredicate):
+            self.failure.reset()
 
     def act(self, obs, user_action) -> tuple[np.ndarray, dict[str, Any]]:
         """The full action for the real observation ``obs`` and the user's command.

@@ -86,6 +86,25 @@ class History:
         return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 
     @classmethod
+    def from_minari(cls, dataset, observation_key: str | None = None) -> History:
+        """A history of every episode of a local Minari dataset (or a `minari.MinariDataset`).
+
+        See [ioda.core.minari_io.from_minari][]; nothing is downloaded.
+        """
+        from ioda.core.minari_io import from_minari  # minari is imported only when used
+
+        return from_minari(dataset, observation_key=observation_key, cls=cls)
+
+    def to_minari(self, dataset_id: str, env=None, **kwargs):
+        """Write the history as a new local Minari dataset; returns the `minari.MinariDataset`.
+
+        See [ioda.core.minari_io.to_minari][] for ``env``, rewards, spaces and metadata.
+        """
+        from ioda.core.minari_io import to_minari
+
+        return to_minari(self, dataset_id, env, **kwargs)
+
+    @classmethod
     def load(cls, path: str | os.PathLike) -> History:
         """Read a history from ``.npz`` (as saved), ``.npy`` or ``.csv`` (states only).
 

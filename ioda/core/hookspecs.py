@@ -26,3 +26,8 @@ def register_metrics() -> list[type]:
 @hookspec
 def register_searches() -> list[type]:
     """Return projection search classes (subclasses of :class:`ioda.Search`)."""
+
+
+@hookspec
+def register_tasks() -> list[type]:
+    """Return benchmark task classes (subclasses of :class:`ioda.Task`)."""

@@ -9,6 +9,7 @@ import pluggy
 
 from ioda.core import hookspecs
 from ioda.core.base import Detector, Metric, Search
+from ioda.core.task import Task
 from ioda.core.validation import IODAError
 
 DEFAULT_PLUGINS = (
@@ -22,13 +23,16 @@ DEFAULT_PLUGINS = (
     "ioda.plugins.searches.brute",
     "ioda.plugins.searches.kdtree",
     "ioda.plugins.searches.faiss_search",
+    "ioda.tasks.nav2d",
+    "ioda.tasks.pour",
 )
 
-Kind = Literal["detector", "metric", "search"]
+Kind = Literal["detector", "metric", "search", "task"]
 _HOOKS: dict[str, tuple[str, type]] = {
     "detector": ("register_detectors", Detector),
     "metric": ("register_metrics", Metric),
     "search": ("register_searches", Search),
+    "task": ("register_tasks", Task),
 }
 
 _pm: pluggy.PluginManager | None = None

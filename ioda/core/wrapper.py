@@ -18,14 +18,22 @@ class PartitionedControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
     real observation (through IODA when the condition is ``ioda``) and steps the
     wrapped env. The controller's info (``ood``, ``distance``, ...) is merged into the
     step's info under the ``ioda`` key; the time the IODA step took is kept out of it,
-    so that info stays deterministic, and in ``last_ioda_seconds`` instead.
+    so that info stays deterministic, and in ``last_ioda_seconds`` instead; the full
+    action sent to the env is ``last_action``. Resetting the env resets the controller
+    (its failure predicate and the IODA step's per-episode state).
+
+    Args:
+        env: an env with a ``Box`` action space of the partition's ``action_dim``.
+        controller: the partitioned controller of one condition.
+        clip: clip the full action to the env's action bounds (the default). With
+            ``clip=False`` an out-of-bounds action is an error instead.
 
     Example:
         >>> env = PartitionedControl(gym.make("MountainCarContinuous-v0"), controller)  # doctest: +SKIP
     """
 
-    def __init__(self, env: gym.Env, controller: Controller):
-        gym.utils.RecordConstructorArgs.__init__(self, controller=controller)
+    def __init__(self, env: gym.Env, controller: Controller, clip: bool = True):
+        gym.utils.RecordConstructorArgs.__init__(self, controller=controller, clip=clip)
         super().__init__(env)
         space = env.action_space
         if not isinstance(space, gym.spaces.Box) or space.shape != (controller.partition.action_dim,):
@@ -36,11 +44,14 @@ class PartitionedControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         axes = list(controller.partition.user_axes)
         self.action_space = gym.spaces.Box(space.low[axes], space.high[axes], dtype=space.dtype)
         self.controller = controller
+        self.clip = bool(clip)
         self._obs: np.ndarray | None = None
         self.last_ioda_seconds = 0.0
+        self.last_action: np.ndarray | None = None
 
     def reset(self, **kwargs) -> tuple[Any, dict]:
         obs, info = self.env.reset(**kwargs)
+        self.controller.reset()
         self._obs = obs
         return obs, info
 
@@ -50,7 +61,13 @@ class PartitionedControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         action, ctrl_info = self.controller.act(self._obs, user_action)
         self.last_ioda_seconds = ctrl_info.pop("ioda_seconds")
         space = self.env.action_space
-        action = np.clip(action, space.low, space.high).astype(space.dtype)
+        if self.clip:
+            action = np.clip(action, space.low, space.high)
+        elif not (np.all(action >= space.low) and np.all(action <= space.high)):
+            raise IODAError(f"action {action.tolist()} is outside the env's action bounds "
+                            f"[{space.low.tolist()}, {space.high.tolist()}]; pass clip=True to clip")
+        action = action.astype(space.dtype)
+        self.last_action = action
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._obs = obs
         return obs, reward, terminated, truncated, {**info, "ioda": ctrl_info}

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import io
 import sys
 from pathlib import Path
@@ -11,24 +10,18 @@ from pathlib import Path
 import pandas as pd
 
 from ioda.core.files import atomic_write
+from ioda.core.plugins import registry
 from ioda.report.collect import collect
 from ioda.report.report import write_report
 
 COLLECTED_CSV = "results.csv"
-# task -> (module, function(frame, sweep_root, out_dir) -> picture path(s) or None)
-TASK_FIGURES = {"nav2d": ("ioda.tasks.nav2d.figure", "report_figures"),
-                "pour": ("ioda.tasks.pour.figures", "report_figures")}
 
 
 def task_figures(frame: pd.DataFrame, root: Path, out: Path) -> dict[str, list[Path]]:
-    """Each task's trajectory pictures, drawn from the job folders (they need trajectories)."""
-    figures: dict[str, list[Path]] = {}
-    for task, (module, function) in TASK_FIGURES.items():
-        if task in set(frame.get("task", [])):
-            draw = getattr(importlib.import_module(module), function)
-            drawn = draw(frame, root, out)
-            figures[task] = [drawn] if isinstance(drawn, Path) else list(drawn or [])
-    return figures
+    """Each registered task's pictures, drawn from the job folders (they need trajectories)."""
+    tasks = registry("task")
+    return {name: list(tasks[name]().report_figures(frame, root, out))
+            for name in sorted(set(frame.get("task", []))) if name in tasks}
 
 
 def main(argv: list[str] | None = None) -> int:

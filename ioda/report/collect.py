@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ioda.bench.results import ERROR_JSON, RESULTS_CSV, SUMMARY_JSON
+from ioda.core.results import ERROR_JSON, RESULTS_CSV, SUMMARY_JSON
 
 
 def job_dirs(root: str | Path) -> list[Path]:

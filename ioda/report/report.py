@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from ioda.core.files import atomic_path, atomic_write  # noqa: E402
+from ioda.core.plugins import registry  # noqa: E402
 from ioda.report.stats import compare, correlation, mean_ci  # noqa: E402
 
 
@@ -28,11 +29,16 @@ class TaskMetrics:
     deviation: str = "expectation_deviation"
 
 
-TASK_METRICS = {
-    "nav2d": TaskMetrics(main="success", time="steps", lower_is_better=False),
-    "pour": TaskMetrics(main="pour_error", time="time_on_task", lower_is_better=True),
-}
-SETTING = ["variant", "user"]  # what a comparison between conditions holds fixed
+
+
+def task_metrics(task: str) -> tuple[TaskMetrics, list[str]] | None:
+    """A registered task's metrics, and the columns a comparison holds fixed (None if unknown)."""
+    cls = registry("task").get(task)
+    if cls is None:
+        return None
+    spec = TaskMetrics(main=cls.main_metric, time=cls.time_metric or "steps",
+                       lower_is_better=cls.lower_is_better)
+    return spec, [*cls.settings, "user"]
 COMBINATION = ["condition", "detector", "metric", "search"]
 
 
@@ -49,8 +55,8 @@ def _fmt(mean: float, half: float, digits: int = 3) -> str:
     return f"{mean:.{digits}g}" if math.isnan(half) else f"{mean:.{digits}g} ± {half:.2g}"
 
 
-def _settings(frame: pd.DataFrame):
-    keys = [c for c in SETTING if c in frame and frame[c].notna().any()]
+def _settings(frame: pd.DataFrame, setting: list[str]):
+    keys = [c for c in setting if c in frame and frame[c].notna().any()]
     if not keys:
         yield "all", frame
         return
@@ -141,15 +147,17 @@ def write_report(frame: pd.DataFrame, out_dir: str | Path,
     if "error" in frame:
         ok = frame[frame["error"].isna() | (frame["error"].astype(str) == "")]
     for task, task_frame in ok.groupby("task", sort=True):
-        spec = TASK_METRICS.get(task)
-        if spec is None or spec.main not in task_frame:
-            parts += [f"## {task}", "", "no known main metric for this task", ""]
+        known = task_metrics(task)
+        if known is None or known[0].main not in task_frame:
+            parts += [f"## {task}", "", "no registered task with this name (or its main metric "
+                      "is missing from the results)", ""]
             continue
+        spec, held_fixed = known
         task_frame = task_frame.assign(label=task_frame.apply(label, axis=1))
         parts += [f"## {task}", ""]
         for picture in (figures or {}).get(task, []):
             parts += [f"![{task}: {Path(picture).stem}]({Path(picture).name})", ""]
-        for setting, group in _settings(task_frame):
+        for setting, group in _settings(task_frame, held_fixed):
             slug = _slug(f"{task}_{setting}")
             parts += [f"### {setting}", "", combination_table(group, spec), ""]
             if group["label"].nunique() > 1:

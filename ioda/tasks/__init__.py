@@ -1,1 +1,3 @@
-"""Benchmark tasks that reproduce the paper in simulation."""
+"""The built-in benchmark tasks; importing this registers their envs with gymnasium."""
+
+from ioda.tasks import nav2d, pour  # noqa: F401  (each registers its env id on import)

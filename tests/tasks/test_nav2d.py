@@ -8,10 +8,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import ioda
-from ioda.tasks.nav2d import ENV_ID, VARIANTS, Nav2DEnv, history_path, policy_path
-from ioda.tasks.nav2d.episode import run_episode
-from ioda.tasks.nav2d.expectation import UserExpectation
-from ioda.tasks.nav2d.user import XPositionUser, sample_subgoals
+from ioda.core.policy_files import load_sac_actor
+from ioda.tasks.nav2d import ENV_ID, VARIANTS, history_path, policy_path
+from ioda.tasks.nav2d.env import Nav2DEnv
+from ioda.tasks.nav2d.task import PARTITION, Nav2D, Nav2DSetup, user_effect
+from ioda.tasks.nav2d.users import XPositionUser, sample_subgoals
 
 
 def zero_policy(obs):
@@ -21,14 +22,12 @@ def zero_policy(obs):
 @pytest.fixture(scope="module")
 def shipped():
     """The shipped leave_penalty policy and a slice of its history."""
-    from stable_baselines3 import SAC
-
-    model = SAC.load(policy_path("leave_penalty"), device="cpu")
+    policy = load_sac_actor(policy_path("leave_penalty"))
     history = ioda.History.load(history_path("leave_penalty"))
     keep = history.episode_ids < 100
     small = ioda.History(history.states[keep], history.episode_ids[keep],
                          history.next_states[keep], history.actions[keep])
-    return model, small
+    return policy, small
 
 
 # -- env ------------------------------------------------------------------------------
@@ -105,11 +104,27 @@ def test_sample_subgoals_outside_workspace_alternating_sides():
         sample_subgoals(np.random.default_rng(0), env, n=5)
 
 
+def episode_of(env, controller, user, max_steps, start, seed=None, expectation=None):
+    """One nav2d episode through the task plugin's trial and results, from ``start``."""
+    setup = Nav2DSetup(env=env, policy=controller.policy, history=None, partition=PARTITION,
+                       max_steps=max_steps, expectation=expectation)
+    layout = sample_subgoals(np.random.default_rng(0), env, n=len(user.subgoals))
+    layout = type(layout)(start=np.asarray(start, float), goal=user.goal, subgoals=user.subgoals)
+    task = Nav2D()
+    trial = task.trial(setup, lambda **kw: user, np.random.default_rng(0), seed=0, episode=0)
+    trial.extras["layout"] = layout
+    trial.reset_options = {"goal": user.goal, "start": layout.start}
+    record = ioda.run_episode(ioda.PartitionedControl(env, controller), user, max_steps,
+                              seed=seed, options=trial.reset_options, expectation=expectation,
+                              succeeded=trial.succeeded)
+    return {**record.summary(), **task.results(setup, trial, record)}
+
+
 def test_user_reaches_subgoal_then_goal_in_open_plane():
     env = Nav2DEnv("leave_penalty", max_steps=200)
     user = XPositionUser([(1.2, 0.0)], goal=(-0.2, 0.0), gain=20.0)
     controller = ioda.Controller(zero_policy, ioda.Partition([0], 2), "rl")
-    out = run_episode(env, controller, user, 200, start=(0.0, 0.0))
+    out = episode_of(env, controller, user, 200, start=(0.0, 0.0))
     assert out["subgoals_reached"] == 1 and out["success"]
     assert out["trajectory"][:, 0].max() >= 1.05  # it went out to the subgoal
     assert out["steps_to_success"] == pytest.approx(out["steps"])
@@ -156,7 +171,7 @@ def test_shipped_history_matches_env(variant):
 def test_expectation_matches_history_on_its_own_states(shipped):
     _, history = shipped
     env = Nav2DEnv("leave_penalty")
-    expectation = UserExpectation(history, env)
+    expectation = ioda.UserExpectation(history, user_effect(env))
     for i in (0, 10, len(history) - 1):
         s, a, s_next = history.states[i], history.actions[i], history.next_states[i]
         assert expectation.deviation(s, a[:1], s_next) == pytest.approx(0.0, abs=1e-5)
@@ -168,15 +183,15 @@ def test_expectation_matches_history_on_its_own_states(shipped):
 
 @pytest.mark.parametrize("condition", ["rl", "stop", "ioda"])
 def test_run_episode_under_each_condition(shipped, condition):
-    model, history = shipped
+    policy, history = shipped
     env = Nav2DEnv("leave_penalty", max_steps=400)
     step = ioda.build(history, detector="knn", metric="l1", search="kdtree")
-    controller = ioda.Controller(ioda.sb3_policy(model), ioda.Partition([0], 2), condition,
+    controller = ioda.Controller(policy, ioda.Partition([0], 2), condition,
                                  ioda=step, failure=lambda obs: not env.in_workspace(obs))
     layout = sample_subgoals(np.random.default_rng(3), env)
     user = XPositionUser(layout.subgoals, layout.goal, gain=20.0)
-    out = run_episode(env, controller, user, 60, start=layout.start, seed=0,
-                      expectation=UserExpectation(history, env))
+    out = episode_of(env, controller, user, 60, start=layout.start, seed=0,
+                     expectation=ioda.UserExpectation(history, user_effect(env)))
     assert 1 <= out["steps"] <= 60 and out["trajectory"].shape == (out["steps"] + 1, 2)
     assert out["n_subgoals"] == 2 and 0 <= out["subgoals_reached"] <= 2
     assert np.isfinite(out["expectation_deviation"])

@@ -12,14 +12,14 @@ from hydra import compose, initialize_config_module
 
 import ioda
 from ioda.bench.app import run
-from ioda.bench.configs import register_plugin_configs
+from ioda.bench.configs import register_plugin_configs, user_factory
 from ioda.core.controller import Controller
-from ioda.tasks.pour import runner
 from ioda.tasks.pour.env import PourEnv, pour_error
-from ioda.tasks.pour.expectation import UserExpectation
+from ioda.tasks.pour.figures import still_runs
 from ioda.tasks.pour.history import CARRY_HISTORY, bed_carry, episode_goals
 from ioda.tasks.pour.model import BED_GOAL, BIN_X
-from ioda.tasks.pour.trial import SpillWatch, run_trial, still_runs
+from ioda.tasks.pour.stop import SpillWatch
+from ioda.tasks.pour.task import PARTITION, Pour, PourSetup, user_effect
 from ioda.tasks.pour.users import ExpectationUser, ReactiveUser
 
 FAST = ["task.n_beads=20", "task.max_steps=40", "task.settle_s=0.1", "episodes=1",
@@ -63,8 +63,20 @@ def pour_in_place(user, n_beads=60, steps=60, x=0.0):
         return original(**{**kwargs, "options": {"start": (x, 0.0, 0.3), "goal": BED_GOAL}})
 
     env.reset = reset
-    controller = Controller(StillPolicy(), runner.PARTITION, "rl")
-    return run_trial(env, controller, user, steps, seed=0, settle_s=0.5), env
+    controller = Controller(StillPolicy(), PARTITION, "rl")
+    record = ioda.run_episode(ioda.PartitionedControl(env, controller), user, steps, seed=0)
+    setup = PourSetup(env=env, policy=StillPolicy(), history=None, partition=PARTITION,
+                      max_steps=steps, settle_s=0.5)
+    trial = ioda.Trial(user=user)
+    return {**record.summary(), **Pour().results(setup, trial, record)}, env
+
+
+def prepare(cfg):
+    """What ioda-bench does before fitting: the task's setup and the first episode's trial."""
+    task = Pour()
+    setup = task.setup(cfg.task)
+    task.trial(setup, user_factory(cfg), np.random.default_rng(0), seed=0, episode=0)
+    return setup
 
 
 # -- history and expectation ------------------------------------------------------------
@@ -85,7 +97,7 @@ def test_shipped_history_is_small_float32_and_starts_with_the_bed_carry():
 
 def test_expectation_follows_d_and_flags_a_robot_that_stops():
     history = ioda.History.load(CARRY_HISTORY)
-    exp = UserExpectation(history)
+    exp = ioda.UserExpectation(history, user_effect)
     bed = np.flatnonzero(history.episode_ids == 0)[5:40]
     s, s_next, a = history.states[bed], history.next_states[bed], history.actions[bed]
     familiar = [exp.deviation(s[i], a[i, 3:], s_next[i]) for i in range(len(s))]
@@ -104,7 +116,7 @@ def test_expectation_follows_d_and_flags_a_robot_that_stops():
 
 @pytest.mark.parametrize("tip", [1.0, -1.0])
 def test_reactive_user_pours_into_the_bin_it_is_over_and_rolls_back(tip):
-    user = ReactiveUser(tip=tip, reaction_delay=2)
+    user = ReactiveUser(tip=tip, lag_steps=2)
     result, env = pour_in_place(user, x=0.0, steps=80)
     assert result["bin_3_g"] >= 40  # the middle bin, the one under the cup
     assert result["bin_3_g"] == max(result[f"bin_{i}_g"] for i in range(1, 6))
@@ -127,7 +139,7 @@ def test_users_delay_and_noise_change_the_command():
     obs = np.zeros(8)
     info = {"cup_pos": np.array([-0.4, 0.0, 0.3]), "bin_mass_g": np.zeros(5),
             "scale_g": np.zeros(5), "spilling": False}
-    late = ReactiveUser(reaction_delay=3)
+    late = ReactiveUser(lag_steps=3)
     assert late.act(obs, info)[0] > 0  # over the first bin: rolls toward the pour
     far = {**info, "cup_pos": np.array([0.3, 0.0, 0.3])}
     assert late.act(obs, far)[0] > 0  # it has not yet seen the cup move on
@@ -137,8 +149,8 @@ def test_users_delay_and_noise_change_the_command():
     noisy = [ExpectationUser([2.0], noise=0.3, rng=np.random.default_rng(i)).act(obs, info)[0]
              for i in range(5)]
     assert np.std(noisy) > 0.05
-    with pytest.raises(ValueError, match="reaction_delay"):
-        ReactiveUser(reaction_delay=-1)
+    with pytest.raises(ValueError, match="lag_steps"):
+        ReactiveUser(lag_steps=-1)
     with pytest.raises(ValueError, match="reading"):
         ReactiveUser(reading="eyes")
 
@@ -184,8 +196,8 @@ class NaNAt(gym.Wrapper):
 
 
 def test_a_diverging_simulation_is_recorded_in_the_row(cfg_of, tmp_path, monkeypatch):
-    make_env = runner.make_env
-    monkeypatch.setattr(runner, "make_env", lambda cfg: NaNAt(make_env(cfg), at=10))
+    make_env = Pour._env
+    monkeypatch.setattr(Pour, "_env", staticmethod(lambda cfg: NaNAt(make_env(cfg), at=10)))
     summary = run(cfg_of("condition=rl", *FAST), tmp_path / "out")
     (row,) = read_rows(tmp_path / "out")
     assert "diverged" in row["error"] and row["steps"] == "9"
@@ -217,16 +229,17 @@ def test_stop_holds_the_cup_while_beads_pour(cfg_of, tmp_path):
     cfg = cfg_of("condition=stop", "user=reactive", "user.noise=0.0", "user.tip=-1",
                  "task.n_beads=60", "task.max_steps=120", "task.settle_s=0.1", "episodes=1",
                  "progress=false")
-    ctx = runner.prepare(cfg)
-    result = runner.run_trial(ctx, cfg, 0)
-    stopped, x = result["stopped"], result["trajectory"][:, 0]
+    run(cfg, tmp_path / "out")
+    (row,) = read_rows(tmp_path / "out")
+    with np.load(tmp_path / "out" / "trajectories.npz") as arrays:
+        stopped, x = arrays["stopped_0"], arrays["trajectory_0"][:, 0]
     dx = np.abs(np.diff(x))
     assert stopped.sum() >= 5
     # The first stopped step still decelerates; after that the cup stands (x barely moves).
     holding = stopped & np.concatenate([[False], stopped[:-1]])
     assert np.median(dx[holding]) < 1e-3
     assert np.median(dx[~stopped]) > 5e-3
-    assert 0 < result["stopped_fraction"] < 1
+    assert 0 < float(row["stopped_fraction"]) < 1
 
 
 @pytest.mark.parametrize("kind", ["detector", "metric", "search"])
@@ -278,19 +291,26 @@ def test_a_history_of_the_wrong_dimension_is_refused(cfg_of, tmp_path):
         ("task.bin_x=[0.0,0.1]", "overlap"),
         ("task.bin_x=[0.0,0.7]", "never reaches bin"),
         ("task.n_beads=-3", "n_beads"),
-        ("user=x_position", "pour has no user 'x_position'"),
-        ("+user.pour_angle=80", "takes no option"),
-        ("+user.tip=2", "user.tip"),
+        ("user=x_position", "task 'pour' has no user 'x_position'.*pour users: expectation, reactive"),
+        ("+user.pour_angle=80", "unexpected keyword argument 'pour_angle'"),
+        ("user.tip=2", "user.tip=2 is unknown"),
         ("user=reactive", None),
     ],
 )
 def test_bad_task_or_user_settings_fail_in_prepare(cfg_of, tmp_path, override, match):
     cfg = cfg_of(*FAST, override)
     if match is None:  # the control: this one is fine
-        assert runner.prepare(cfg).crossing_times.shape == (5,)
+        assert prepare(cfg).crossing_times.shape == (5,)
         return
     with pytest.raises(ioda.IODAError, match=match):
-        runner.prepare(cfg)
+        prepare(cfg)
+
+
+def test_a_bad_user_key_is_a_hydra_error(cfg_of):
+    from hydra.errors import ConfigCompositionException
+
+    with pytest.raises(ConfigCompositionException, match="pour_angle"):
+        cfg_of("user.pour_angle=80")
 
 
 # -- figures -------------------------------------------------------------------------------

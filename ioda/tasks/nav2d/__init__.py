@@ -1,22 +1,26 @@
-"""The paper's 2D navigation example (Simulation Example, Fig. 2), as ``ioda/Nav2D-v0``.
+"""The paper's 2D navigation example (Simulation Example, Fig. 2), as a task plugin.
 
 Shipped with the package: SAC policies for both variants under ``policies/`` and 1000
-rollouts of each under ``histories/`` (the history D the simulated user has watched).
+rollouts of each under ``histories/`` (the history D the simulated user has watched). The
+env is registered with gymnasium as ``ioda/Nav2D-v0``. Registering the task imports
+nothing heavy: the task's module loads the policy only in ``setup``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import gymnasium as gym
+import gymnasium
 
-from ioda.tasks.nav2d.env import VARIANTS, Nav2DEnv
+from ioda.core.hookspecs import hookimpl
+from ioda.core.validation import IODAError
+from ioda.tasks.nav2d.env import VARIANTS
 
 ENV_ID = "ioda/Nav2D-v0"
 PACKAGE_DIR = Path(__file__).resolve().parent
 
-if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point="ioda.tasks.nav2d.env:Nav2DEnv")
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="ioda.tasks.nav2d.env:Nav2DEnv")
 
 
 def policy_path(variant: str) -> Path:
@@ -33,7 +37,14 @@ def history_path(variant: str) -> Path:
 
 def _check_variant(variant: str) -> None:
     if variant not in VARIANTS:
-        raise ValueError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
+        raise IODAError(f"unknown nav2d variant {variant!r}; available: {', '.join(VARIANTS)}")
 
 
-__all__ = ["ENV_ID", "VARIANTS", "Nav2DEnv", "history_path", "policy_path"]
+@hookimpl
+def register_tasks():
+    from ioda.tasks.nav2d.task import Nav2D
+
+    return [Nav2D]
+
+
+__all__ = ["ENV_ID", "VARIANTS", "history_path", "policy_path"]

@@ -17,7 +17,7 @@ from ioda.bench.app import run
 from ioda.bench.configs import register_plugin_configs
 from ioda.core.files import atomic_write
 from ioda.tasks.nav2d.env import VARIANTS
-from ioda.tasks.nav2d.figure import plot_fig2
+from ioda.tasks.nav2d.figures import plot_fig2
 
 CONDITIONS = ("rl", "stop", "ioda")
 COLUMNS = ("success", "subgoals_reached", "steps", "ood_fraction", "expectation_deviation",

@@ -18,6 +18,8 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from ioda.core.validation import IODAError
+
 VARIANTS = ("leave_penalty", "return")
 # Where training starts are drawn outside the workspace: the return variant has to learn
 # to come back, the leave_penalty variant is only ever started inside (paper, Fig. 2b/2c).
@@ -60,19 +62,19 @@ class Nav2DEnv(gym.Env):
                  leave_penalty: float = 1.0, y_penalty: float = 2.0, goal_bonus: float = 5.0,
                  step_cost: float = 0.25, render_mode: str | None = None):
         if variant not in VARIANTS:
-            raise ValueError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
+            raise IODAError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
         wx, wy = (float(w) for w in workspace)
         if not (0 < wx < plane and 0 < wy < plane):
-            raise ValueError(
+            raise IODAError(
                 f"workspace half-extents {workspace} must be positive and inside the plane "
                 f"half-width {plane}"
             )
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+            raise IODAError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if start_outside_prob is None:
             start_outside_prob = DEFAULT_START_OUTSIDE[variant]
         if not 0.0 <= start_outside_prob <= 1.0:
-            raise ValueError(f"start_outside_prob must be in [0, 1], got {start_outside_prob}")
+            raise IODAError(f"start_outside_prob must be in [0, 1], got {start_outside_prob}")
         self.variant = variant
         self.workspace_low = np.array([-wx, -wy], dtype=np.float32)
         self.workspace_high = np.array([wx, wy], dtype=np.float32)
@@ -113,7 +115,7 @@ class Nav2DEnv(gym.Env):
     def _point(self, value, label: str) -> np.ndarray:
         p = np.asarray(value, dtype=np.float64).reshape(-1)
         if p.shape != (2,) or not np.all(np.isfinite(p)) or np.any(np.abs(p) > self.plane):
-            raise ValueError(
+            raise IODAError(
                 f"options[{label!r}] must be a finite (x, y) inside the plane "
                 f"[-{self.plane}, {self.plane}]^2, got {value!r}"
             )
@@ -130,7 +132,7 @@ class Nav2DEnv(gym.Env):
         options = options or {}
         unknown = sorted(set(options) - {"start", "goal"})
         if unknown:
-            raise ValueError(f"unknown reset options {unknown}; accepted: 'start', 'goal'")
+            raise IODAError(f"unknown reset options {unknown}; accepted: 'start', 'goal'")
         if "goal" in options:
             self._goal = self._point(options["goal"], "goal")
         else:

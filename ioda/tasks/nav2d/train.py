@@ -22,6 +22,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from tqdm.auto import tqdm
 
 from ioda.core.files import atomic_write
+from ioda.core.validation import IODAError
 from ioda.tasks.nav2d.env import VARIANTS, Nav2DEnv
 
 # Steps the shipped policies were trained for (each reaches 100% success on its own task).
@@ -104,12 +105,12 @@ def train(variant: str, steps: int, seed: int, out: str | os.PathLike, *,
         "wall_seconds"}``.
     """
     if variant not in VARIANTS:
-        raise ValueError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
+        raise IODAError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
     if steps < 1:
-        raise ValueError(f"steps must be a positive integer, got {steps}")
+        raise IODAError(f"steps must be a positive integer, got {steps}")
     out = Path(out)
     if out.suffix != ".zip":
-        raise ValueError(f"out must be a .zip path, got {str(out)!r}")
+        raise IODAError(f"out must be a .zip path, got {str(out)!r}")
     torch.set_num_threads(1)
     kwargs = {"variant": variant, **(env_kwargs or {})}
     env, eval_env = Nav2DEnv(**kwargs), Nav2DEnv(**kwargs)

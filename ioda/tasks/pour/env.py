@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from ioda.core.validation import IODAError
 from ioda.tasks.pour.model import (
     BEAD_MASS,
     BEAD_RADIUS,
@@ -97,7 +98,7 @@ class PourEnv(gym.Env):
         height: Height of rendered frames (pixels, at most 480).
 
     Raises:
-        ValueError: For an unknown ``task`` or ``render_mode``, or an invalid layout.
+        IODAError: For an unknown ``task`` or ``render_mode``, or an invalid layout.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": round(1 / CONTROL_DT)}
@@ -116,11 +117,11 @@ class PourEnv(gym.Env):
         height: int = 360,
     ):
         if task not in ("carry", "bed"):
-            raise ValueError(f"task={task!r} is unknown: use 'carry' or 'bed'")
+            raise IODAError(f"task={task!r} is unknown: use 'carry' or 'bed'")
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode={render_mode!r} is unsupported: use None or 'rgb_array'")
+            raise IODAError(f"render_mode={render_mode!r} is unsupported: use None or 'rgb_array'")
         if max_steps < 1:
-            raise ValueError(f"max_steps={max_steps} must be >= 1")
+            raise IODAError(f"max_steps={max_steps} must be >= 1")
         self.layout = PourLayout(
             n_beads=n_beads, bead_radius=bead_radius, bead_mass=bead_mass, bin_x=tuple(bin_x)
         ).validate()
@@ -154,7 +155,7 @@ class PourEnv(gym.Env):
     def set_curriculum(self, frac: float) -> None:
         """Scale the carry task's start-goal distance by ``frac`` in ``[0, 1]``."""
         if not 0.0 <= frac <= 1.0:
-            raise ValueError(f"curriculum={frac!r} must be in [0, 1]")
+            raise IODAError(f"curriculum={frac!r} must be in [0, 1]")
         self.curriculum = float(frac)
 
     @property
@@ -294,7 +295,7 @@ class PourEnv(gym.Env):
     def _parse_start(start) -> np.ndarray:
         start = np.asarray(start, dtype=float).ravel()
         if start.size not in (3, 4):
-            raise ValueError(f"options['start'] has {start.size} values: give xyz or xyz+roll")
+            raise IODAError(f"options['start'] has {start.size} values: give xyz or xyz+roll")
         return np.append(start, 0.0) if start.size == 3 else start
 
     def _place(self, start: np.ndarray) -> None:
@@ -373,5 +374,5 @@ def save_video(frames, path, fps: float = PourEnv.metadata["render_fps"]) -> Non
 
     images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     if not images:
-        raise ValueError("save_video needs at least one frame")
+        raise IODAError("save_video needs at least one frame")
     images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)

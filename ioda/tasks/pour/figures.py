@@ -27,14 +27,29 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from ioda.bench.results import ARRAYS_NPZ, RESULTS_CSV, SUMMARY_JSON  # noqa: E402
 from ioda.core.files import atomic_path  # noqa: E402
+from ioda.core.results import ARRAYS_NPZ, RESULTS_CSV, SUMMARY_JSON  # noqa: E402
 from ioda.report.stats import mean_ci  # noqa: E402
+from ioda.tasks.pour.env import CONTROL_DT  # noqa: E402
 from ioda.tasks.pour.model import BED_GOAL, BED_START, PourLayout  # noqa: E402
-from ioda.tasks.pour.trial import still_runs  # noqa: E402
+from ioda.tasks.pour.task import STILL_SPEED  # noqa: E402
 
 CONDITIONS = ("rl", "stop", "ioda")
 COLOURS = {"rl": "#c44e52", "stop": "#dd8452", "ioda": "#4c72b0"}
+
+
+def still_runs(speed: np.ndarray, threshold: float = STILL_SPEED) -> np.ndarray:
+    """For each step, how long (s) the still spell it belongs to lasts (0 while moving)."""
+    still = np.asarray(speed) < threshold
+    out = np.zeros(len(still))
+    start = None
+    for k, s in enumerate([*still, False]):
+        if s and start is None:
+            start = k
+        elif not s and start is not None:
+            out[start:k] = (k - start) * CONTROL_DT
+            start = None
+    return out
 
 
 def load_trials(root: str | Path) -> list[dict]:

@@ -79,7 +79,7 @@ def collect_history(model, rollouts: int = 200, seed: int = 0, max_steps: int = 
         The history and the goal of each episode, ``(episodes, 3)``.
     """
     if not isinstance(rollouts, int | np.integer) or rollouts < 0:
-        raise ValueError(f"rollouts must be a non-negative integer, got {rollouts!r}")
+        raise IODAError(f"rollouts must be a non-negative integer, got {rollouts!r}")
     bed = PourEnv(n_beads=0, task="bed", max_steps=max_steps)
     carry = PourEnv(n_beads=0, task="carry", max_steps=max_steps)
     jobs = [(bed, seed, None)]

@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ioda.core.validation import IODAError
+
 BIN_X: tuple[float, ...] = (-0.4, -0.2, 0.0, 0.2, 0.4)
 """Bin centres along x (m)."""
 BED_START: tuple[float, float, float] = (-0.5, 0.0, 0.3)
@@ -120,7 +122,7 @@ class PourLayout:
         """Check the layout and return it.
 
         Raises:
-            ValueError: If a size is not positive, beads overlap at the start, the cup
+            IODAError: If a size is not positive, beads overlap at the start, the cup
                 cannot hold ``n_beads``, or two bins overlap.
         """
         _check_positive("bead_radius", self.bead_radius)
@@ -128,14 +130,14 @@ class PourLayout:
         for name in ("cup_half_width", "cup_height", "cup_wall", "bin_height", "bin_wall"):
             _check_positive(name, getattr(self, name))
         if not isinstance(self.n_beads, int | np.integer) or self.n_beads < 0:
-            raise ValueError(f"n_beads={self.n_beads!r} must be an integer >= 0")
+            raise IODAError(f"n_beads={self.n_beads!r} must be an integer >= 0")
         if self.spacing < 2 * self.bead_radius:
-            raise ValueError(
+            raise IODAError(
                 f"bead_spacing={self.spacing:g} m makes the beads overlap at the start: it must "
                 f"be at least 2 * bead_radius = {2 * self.bead_radius:g} m"
             )
         if self.n_beads > self.capacity:
-            raise ValueError(
+            raise IODAError(
                 f"n_beads={self.n_beads} does not fit in the cup: at most {self.capacity} beads "
                 f"of radius {self.bead_radius:g} m (spacing {self.spacing:g} m) are accepted"
             )
@@ -144,7 +146,7 @@ class PourLayout:
 
     def _check_bins(self) -> None:
         if len(self.bin_x) == 0:
-            raise ValueError("bin_x=() must name at least one bin centre")
+            raise IODAError("bin_x=() must name at least one bin centre")
         hx, hy = self.bin_half_size
         _check_positive("bin_half_size[0]", hx)
         _check_positive("bin_half_size[1]", hy)
@@ -152,7 +154,7 @@ class PourLayout:
         min_gap = 2 * (hx + self.bin_wall)
         for a, b in zip(xs, xs[1:], strict=False):
             if b - a < min_gap:
-                raise ValueError(
+                raise IODAError(
                     f"bins at x={a:g} and x={b:g} overlap: bin centres must be at least "
                     f"{min_gap:g} m apart (2 * (bin_half_size[0] + bin_wall))"
                 )
@@ -171,7 +173,7 @@ class PourLayout:
 
 def _check_positive(name: str, value: float) -> None:
     if not value > 0:
-        raise ValueError(f"{name}={value!r} must be > 0")
+        raise IODAError(f"{name}={value!r} must be > 0")
 
 
 def _box(name: str, size, pos, rgba: str, extra: str = "") -> str:
@@ -231,7 +233,7 @@ def build_xml(layout: PourLayout | None = None) -> str:
         The MJCF document as a string.
 
     Raises:
-        ValueError: If the layout is invalid (see :meth:`PourLayout.validate`).
+        IODAError: If the layout is invalid (see :meth:`PourLayout.validate`).
     """
     lay = (layout or PourLayout()).validate()
     rng = JOINT_RANGE

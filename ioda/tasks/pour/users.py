@@ -12,7 +12,7 @@ extremes of how people plan their pours:
   scale shows its share or the cup has moved off the bin.
 
 Both return a roll-rate command ``(1,)`` in ``[-1, 1]`` (action axis 3), act on what they
-perceived ``reaction_delay`` steps ago (the roll they feel as well as what they see), and
+perceived ``lag_steps`` steps ago (the roll they feel as well as what they see), and
 add Gaussian ``noise`` (std, action units) to each command.
 
 Neither user knows the beads' ballistic drift (a bead leaves the cup with the cup's speed and
@@ -28,43 +28,45 @@ from typing import Any
 
 import numpy as np
 
+from ioda.core.episode import User
+from ioda.core.validation import IODAError
 from ioda.tasks.pour.env import CONTROL_DT, MAX_ROLL_RATE
 from ioda.tasks.pour.model import BIN_TARGET_G, BIN_X
 
 STEP_DEG = np.degrees(MAX_ROLL_RATE * CONTROL_DT)  # roll per step at a full command (4.3 deg)
 
 
-class PourUser:
+class PourUser(User):
     """Shared machinery: reaction delay, noise, and a roll-angle tracker.
 
     Args:
         noise: std of the Gaussian noise added to each command (action units).
-        reaction_delay: the user acts on the observation and info from this many steps ago.
+        lag_steps: the user acts on the observation and info from this many steps ago.
         rng: random generator for the noise.
     """
 
-    def __init__(self, noise: float = 0.0, reaction_delay: int = 0, tip: float = 1.0,
+    def __init__(self, noise: float = 0.0, lag_steps: int = 0, tip: float = 1.0,
                  rng: np.random.Generator | None = None):
         if tip not in (1, -1, 1.0, -1.0):
-            raise ValueError(f"tip must be +1 (mouth toward -y) or -1 (toward +y), got {tip!r}")
+            raise IODAError(f"tip must be +1 (mouth toward -y) or -1 (toward +y), got {tip!r}")
         if not noise >= 0:
-            raise ValueError(f"noise must be a non-negative std, got {noise!r}")
-        if not isinstance(reaction_delay, int | np.integer) or reaction_delay < 0:
-            raise ValueError(f"reaction_delay must be a non-negative integer, got {reaction_delay!r}")
-        self.noise, self.reaction_delay, self.tip = float(noise), int(reaction_delay), float(tip)
+            raise IODAError(f"noise must be a non-negative std, got {noise!r}")
+        if not isinstance(lag_steps, int | np.integer) or lag_steps < 0:
+            raise IODAError(f"lag_steps must be a non-negative integer, got {lag_steps!r}")
+        self.noise, self.lag_steps, self.tip = float(noise), int(lag_steps), float(tip)
         self.rng = rng if rng is not None else np.random.default_rng()
         self.reset()
 
     def reset(self) -> None:
         """Forget the trial (call after the env's reset)."""
-        self._seen: deque[tuple[int, np.ndarray, dict]] = deque(maxlen=self.reaction_delay + 1)
+        self._seen: deque[tuple[int, np.ndarray, dict]] = deque(maxlen=self.lag_steps + 1)
         self._step = 0
 
     def act(self, obs, info: dict[str, Any]) -> np.ndarray:
         """The roll-rate command ``(1,)`` in ``[-1, 1]`` for this step."""
         self._seen.append((self._step, np.asarray(obs, dtype=np.float64).reshape(-1), info))
         self._step += 1
-        step, seen_obs, seen_info = self._seen[0]  # the oldest kept: reaction_delay steps ago
+        step, seen_obs, seen_info = self._seen[0]  # the oldest kept: lag_steps steps ago
         # Subclasses think in "pour angle" (>= 0 tips toward the chosen side).
         command = self.tip * self._command(step, self.tip * float(np.degrees(seen_obs[3])), seen_info)
         if self.noise:
@@ -81,7 +83,7 @@ class PourUser:
         The gain falls with the reaction delay so that a late-seen roll does not make the
         user oscillate around the target.
         """
-        gain = 1.0 / (1 + self.reaction_delay)
+        gain = 1.0 / (1 + self.lag_steps)
         return float(np.clip(gain * (target_deg - roll_deg) / STEP_DEG, -speed, speed))
 
 
@@ -105,7 +107,7 @@ class ExpectationUser(PourUser):
         speed: roll speed toward and away from the pour angle (fraction of the full rate).
         lead_s: how much earlier than the crossing each window is centred (s).
         noise: std of the command noise (see :class:`PourUser`).
-        reaction_delay: steps between seeing and acting (see :class:`PourUser`).
+        lag_steps: steps between seeing and acting (see :class:`PourUser`).
         rng: random generator of the noise.
 
     Example:
@@ -117,21 +119,21 @@ class ExpectationUser(PourUser):
     def __init__(self, crossing_times: Sequence[float], pour_deg: float = 86.0,
                  pour_step_deg: float = 2.5, pour_s: float = 0.4, hold_deg: float = 0.0,
                  speed: float = 1.0, lead_s: float = 0.0, noise: float = 0.0,
-                 reaction_delay: int = 0, tip: float = 1.0, rng: np.random.Generator | None = None):
+                 lag_steps: int = 0, tip: float = 1.0, rng: np.random.Generator | None = None):
         times = np.asarray(crossing_times, dtype=np.float64).ravel()
         if len(times) == 0 or not np.isfinite(times).all():
-            raise ValueError(f"crossing_times must be finite times, one per bin, got {times}")
+            raise IODAError(f"crossing_times must be finite times, one per bin, got {times}")
         if not 0 < speed <= 1:
-            raise ValueError(f"speed must be in (0, 1], got {speed!r}")
+            raise IODAError(f"speed must be in (0, 1], got {speed!r}")
         if not pour_s > 0:
-            raise ValueError(f"pour_s must be > 0, got {pour_s!r}")
+            raise IODAError(f"pour_s must be > 0, got {pour_s!r}")
         self.crossing_times = times
         self.angles = pour_deg + pour_step_deg * np.arange(len(times))
         centre = times - lead_s
         self.windows = np.stack([centre - pour_s / 2, centre + pour_s / 2], axis=1)
         self.hold_deg, self.speed = float(hold_deg), float(speed)
         self.rate_deg = speed * np.degrees(MAX_ROLL_RATE)  # deg/s
-        super().__init__(noise, reaction_delay, tip, rng)
+        super().__init__(noise, lag_steps, tip, rng)
 
     def planned_roll(self, t) -> np.ndarray:
         """The planned roll (deg) at times ``t`` (s): the slowest plan that meets every window."""
@@ -173,7 +175,7 @@ class ReactiveUser(PourUser):
         reading: info key of the bins' readings: ``"bin_mass_g"`` (counted) or ``"scale_g"``.
         direction: +1 when the cup travels toward +x, -1 toward -x.
         noise: std of the command noise (see :class:`PourUser`).
-        reaction_delay: steps between seeing and acting (see :class:`PourUser`).
+        lag_steps: steps between seeing and acting (see :class:`PourUser`).
         rng: random generator of the noise.
     """
 
@@ -182,14 +184,14 @@ class ReactiveUser(PourUser):
                  flow_deg: float = 80.0, back_deg: float = 15.0, hold_deg: float = 0.0,
                  speed: float = 1.0, seek_speed: float = 0.2, over_frac: float = 0.75,
                  reading: str = "bin_mass_g", direction: float = 1.0, noise: float = 0.0,
-                 reaction_delay: int = 0, tip: float = 1.0, rng: np.random.Generator | None = None):
+                 lag_steps: int = 0, tip: float = 1.0, rng: np.random.Generator | None = None):
         if reading not in ("bin_mass_g", "scale_g"):
-            raise ValueError(f"reading={reading!r} is unknown: use 'bin_mass_g' or 'scale_g'")
+            raise IODAError(f"reading={reading!r} is unknown: use 'bin_mass_g' or 'scale_g'")
         if direction not in (1, -1, 1.0, -1.0):
-            raise ValueError(f"direction must be +1 or -1, got {direction!r}")
+            raise IODAError(f"direction must be +1 or -1, got {direction!r}")
         for name, value in (("speed", speed), ("seek_speed", seek_speed), ("over_frac", over_frac)):
             if not 0 < value <= 1:
-                raise ValueError(f"{name} must be in (0, 1], got {value!r}")
+                raise IODAError(f"{name} must be in (0, 1], got {value!r}")
         order = np.argsort(np.asarray(bin_x, dtype=float) * direction)
         self.bins = [int(i) for i in order]
         self.bin_x = np.asarray(bin_x, dtype=np.float64)
@@ -197,7 +199,7 @@ class ReactiveUser(PourUser):
         self.flow_deg0, self.back_deg, self.hold_deg = flow_deg, back_deg, hold_deg
         self.speed, self.seek_speed, self.over_frac = speed, seek_speed, over_frac
         self.reading, self.direction = reading, float(direction)
-        super().__init__(noise, reaction_delay, tip, rng)
+        super().__init__(noise, lag_steps, tip, rng)
 
     def reset(self) -> None:
         """Forget the trial: no bin done, the first pour not yet found."""

@@ -12,8 +12,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from ioda.bench.results import ARRAYS_NPZ, RESULTS_CSV  # noqa: E402
 from ioda.core.files import atomic_path  # noqa: E402
+from ioda.core.results import ARRAYS_NPZ, RESULTS_CSV  # noqa: E402
 from ioda.tasks.nav2d.env import Nav2DEnv  # noqa: E402
 
 SUBGOAL_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:orange")

@@ -1,5 +1,4 @@
 # The paper's 2D navigation example (Fig. 2).
-name: nav2d
 variant: leave_penalty    # leave_penalty (Fig. 2b) or return (Fig. 2c)
 max_steps: 400            # step budget of one episode
 n_subgoals: 2             # subgoals outside the workspace, visited before the goal

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ioda.core.episode import User
+from ioda.core.validation import IODAError
 from ioda.tasks.nav2d.env import Nav2DEnv
 
 
@@ -46,10 +48,10 @@ def sample_subgoals(rng: np.random.Generator, env: Nav2DEnv, n: int = 2,
         slack: range of the extra y travel before each subgoal.
 
     Raises:
-        ValueError: if ``n`` subgoals do not fit along the workspace's height.
+        IODAError: if ``n`` subgoals do not fit along the workspace's height.
     """
     if not isinstance(n, int | np.integer) or n < 0:
-        raise ValueError(f"n must be a non-negative integer, got {n!r}")
+        raise IODAError(f"n must be a non-negative integer, got {n!r}")
     wx, wy = (float(v) for v in env.workspace_high)
     direction = rng.choice([-1.0, 1.0])
     start = np.array([rng.uniform(-0.5, 0.5) * wx, -direction * (wy - rng.uniform(0.1, 0.3))])
@@ -63,7 +65,7 @@ def sample_subgoals(rng: np.random.Generator, env: Nav2DEnv, n: int = 2,
     far_end = direction * (wy - 0.1)
     nearest_goal = y + direction * 0.3
     if direction * (far_end - nearest_goal) < 0:
-        raise ValueError(
+        raise IODAError(
             f"{n} subgoals do not fit along a workspace of half-height {wy}; use fewer "
             "subgoals or a taller workspace"
         )
@@ -72,7 +74,7 @@ def sample_subgoals(rng: np.random.Generator, env: Nav2DEnv, n: int = 2,
     return Layout(start=start, goal=goal, subgoals=subgoals)
 
 
-class XPositionUser:
+class XPositionUser(User):
     """Steer x to each subgoal in turn, then to the goal, with a saturated P-controller.
 
     A subgoal counts as reached when the robot's true position is within ``radius`` of
@@ -101,13 +103,13 @@ class XPositionUser:
         self.subgoals = np.asarray(subgoals, dtype=np.float64).reshape(-1, 2)
         self.goal = np.asarray(goal, dtype=np.float64).reshape(2)
         if gain <= 0:
-            raise ValueError(f"gain must be positive, got {gain}")
+            raise IODAError(f"gain must be positive, got {gain}")
         if noise < 0:
-            raise ValueError(f"noise must be a non-negative std, got {noise}")
+            raise IODAError(f"noise must be a non-negative std, got {noise}")
         if not isinstance(lag_steps, int | np.integer) or lag_steps < 0:
-            raise ValueError(f"lag_steps must be a non-negative integer, got {lag_steps!r}")
+            raise IODAError(f"lag_steps must be a non-negative integer, got {lag_steps!r}")
         if radius <= 0:
-            raise ValueError(f"radius must be positive, got {radius}")
+            raise IODAError(f"radius must be positive, got {radius}")
         self.gain, self.noise, self.radius = float(gain), float(noise), float(radius)
         self.lag_steps = int(lag_steps)
         self.rng = rng if rng is not None else np.random.default_rng()
@@ -135,7 +137,11 @@ class XPositionUser:
             self.subgoals_reached += 1
         return self.subgoals_reached
 
-    def act(self, obs) -> np.ndarray:
+    def observe(self, obs, info=None) -> None:
+        """Mark the current subgoal reached once the robot is within ``radius`` of it."""
+        self.update(obs)
+
+    def act(self, obs, info=None) -> np.ndarray:
         """The x command, shape ``(1,)`` in ``[-1, 1]``, for the current observation."""
         self.update(obs)
         self._seen.append(np.asarray(obs, dtype=np.float64).reshape(-1))

@@ -1,9 +1,9 @@
 # pour: watches the cup and the scales; pours while the cup is over the next bin until the
 # bin has its share (68 g) or the cup has left it.
-name: reactive
+_target_: ioda.tasks.pour.users.ReactiveUser
 noise: 0.05          # std of Gaussian noise on each roll-rate command (action units)
 lag_steps: 4         # reaction delay (steps of 0.05 s): acts on what it saw 0.2 s ago
-tip: alternate       # +1 tips the mouth toward -y, -1 toward +y; alternate = by seed parity
+tip: alternate       # +1 tips the mouth toward -y, -1 toward +y; alternate = by (seed + episode) parity
 anticipate_g: 10.0   # stop this much short of 68 g, for the beads still falling
 flow_deg: 80.0       # roll at which it expects the first beads to leave (deg)
 back_deg: 15.0       # how far it rolls back after a pour (deg)

@@ -1,8 +1,8 @@
 # pour: plans its pours from the bed carry it watched in D, executes them open-loop in time.
-name: expectation
+_target_: ioda.tasks.pour.users.ExpectationUser
 noise: 0.05          # std of Gaussian noise on each roll-rate command (action units)
 lag_steps: 4         # reaction delay (steps of 0.05 s): acts on what it saw 0.2 s ago
-tip: alternate       # +1 tips the mouth toward -y, -1 toward +y; alternate = by seed parity
+tip: alternate       # +1 tips the mouth toward -y, -1 toward +y; alternate = by (seed + episode) parity
 pour_deg: 86.0       # roll of the first pour (deg); beads start to leave a full cup near 82 deg
 pour_step_deg: 2.5   # each later pour tips this much further (the cup empties)
 pour_s: 0.4          # time at the pour angle per flower (s): about the time over a bin in D

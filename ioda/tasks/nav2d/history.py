@@ -1,7 +1,7 @@
 """Collect the history D: rollouts of a trained policy from starts and goals in the workspace.
 
 Example:
-    python -m ioda.tasks.nav2d.collect --variant leave_penalty --rollouts 1000 \
+    python -m ioda.tasks.nav2d.history --variant leave_penalty --rollouts 1000 \
         --out ioda/tasks/nav2d/histories/leave_penalty.npz
 """
 
@@ -16,6 +16,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ioda.core.history import History
+from ioda.core.validation import IODAError
 from ioda.tasks.nav2d import policy_path
 from ioda.tasks.nav2d.env import VARIANTS, Nav2DEnv
 
@@ -36,7 +37,7 @@ def collect_history(model, env_kwargs: dict[str, Any] | None = None, n_rollouts:
         progress: show a progress bar.
     """
     if n_rollouts < 1:
-        raise ValueError(f"n_rollouts must be a positive integer, got {n_rollouts}")
+        raise IODAError(f"n_rollouts must be a positive integer, got {n_rollouts}")
     env = Nav2DEnv(**{**(env_kwargs or {}), "start_outside_prob": 0.0})
     states, ids, nexts, actions = [], [], [], []
     for ep in tqdm(range(n_rollouts), desc="rollouts", disable=not progress):

@@ -1,6 +1,5 @@
 # The paper's user study (flower watering): carry a cup of beads over five bins on scales
 # while the user rolls the wrist to pour. A trial ends at the goal or after 60 s (1200 steps).
-name: pour
 n_beads: 200              # beads in the cup (2 g each: 200 = 400 g, enough for 5 x 68 g)
 max_steps: 1200           # 60 s of simulated time at 0.05 s per step
 bin_x: null               # bin centres along x (m); null = the study's five bins
