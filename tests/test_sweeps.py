@@ -33,9 +33,11 @@ def test_joblib_multirun_then_resume(tmp_path):
     assert [p.stat().st_mtime_ns for p in summaries(tmp_path)] == stamps
 
 
-def test_a_failing_job_is_recorded_and_the_others_still_report(tmp_path):
-    done = bench(tmp_path, "condition=rl", "task.variant=leave_penalty,bogus")
-    assert done.returncode == 0, done.stderr[-3000:]
+def test_a_failing_job_is_recorded_the_others_still_report_and_the_sweep_exits_1(tmp_path):
+    done = bench(tmp_path, "condition=rl", "task.variant=bogus,leave_penalty")
+    assert done.returncode == 1, done.stderr[-3000:]
+    assert "1 job(s) of the sweep failed" in done.stdout
+    assert "0: IODAError: unknown nav2d variant 'bogus'" in done.stdout
     errors = list((tmp_path / "sweep").glob("*/error.json"))
     assert len(summaries(tmp_path)) == 1 and len(errors) == 1
     assert "unknown nav2d variant 'bogus'" in json.loads(errors[0].read_text())["error"]

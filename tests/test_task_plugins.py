@@ -1,0 +1,161 @@
+"""A task from another package, found through the ``ioda`` entry point, runs like a built-in.
+
+The package is laid out on ``sys.path`` as pip would install it: a module with a Task
+subclass, its config folder (task node, one user) and a dist-info with the entry point.
+It then appears in ``ioda-bench task=...``, in a ``task=glob(*)`` sweep and in ``ioda-report``.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pandas as pd
+import pytest
+from hydra import compose, initialize_config_module
+
+import ioda
+from ioda.bench.app import run
+from ioda.bench.configs import register_plugin_configs
+from ioda.core import plugins
+from ioda.report.cli import main as report_main
+
+TASK_MODULE = '''
+    """line: drive a point along a line to a goal; the user drives axis 0, a policy axis 1."""
+    from pathlib import Path
+
+    import gymnasium as gym
+    import numpy as np
+
+    import ioda
+
+
+    class LineEnv(gym.Env):
+        observation_space = gym.spaces.Box(-5.0, 5.0, shape=(2,), dtype=np.float64)
+        action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            self.pos = self.np_random.uniform(-1.0, 1.0, size=2)
+            return self.pos.copy(), {}
+
+        def step(self, action):
+            self.pos = np.clip(self.pos + 0.1 * np.asarray(action, float), -5.0, 5.0)
+            done = bool(np.abs(self.pos).max() < 0.05)
+            return self.pos.copy(), -float(np.abs(self.pos).sum()), done, False, {}
+
+
+    class ToOrigin(ioda.User):
+        """Steer axis 0 toward 0 with a saturated P-controller."""
+
+        def __init__(self, gain=5.0):
+            self.gain = gain
+
+        def act(self, obs, info):
+            return np.clip([-self.gain * obs[0]], -1.0, 1.0)
+
+
+    def policy(obs):
+        return np.clip(-3.0 * np.asarray(obs), -1.0, 1.0)
+
+
+    class Line(ioda.Task):
+        name = "line"
+        main_metric = "final_distance"
+        lower_is_better = True
+        time_metric = "steps"
+        default_user = "line_to_origin"
+        conf_dir = Path(__file__).parent / "line_conf"
+        columns = {"final_distance": "L1 distance from the origin at the end"}
+
+        def setup(self, cfg):
+            rng = np.random.default_rng(0)
+            states = np.concatenate([np.linspace(p, 0, 20) for p in rng.uniform(-1, 1, (30, 2))])
+            ids = np.repeat(np.arange(30), 20)
+            nexts = np.roll(states, -1, axis=0)
+            history = ioda.History(states, ids, nexts)
+
+            def effect(w, s, u):
+                w[0] = s[0] + 0.1 * u[0]
+                return w
+
+            return ioda.TaskSetup(env=LineEnv(), policy=policy, history=history,
+                                  partition=ioda.Partition([0], 2), max_steps=int(cfg.max_steps),
+                                  failure=lambda obs: bool(np.abs(obs).max() > 1.0),
+                                  expectation=ioda.UserExpectation(history, effect))
+
+        def trial(self, setup, make_user, rng, *, seed, episode):
+            return ioda.Trial(user=make_user(), reset_seed=int(rng.integers(2**31)))
+
+        def results(self, setup, trial, episode):
+            return {"final_distance": float(np.abs(episode.observations[-1]).sum())}
+
+
+    @ioda.hookimpl
+    def register_tasks():
+        return [Line]
+'''
+
+
+@pytest.fixture
+def installed_task(tmp_path, monkeypatch):
+    """The ``ioda-line`` distribution laid out on sys.path, as pip would install it."""
+    site = tmp_path / "site"
+    (site / "line_conf" / "user").mkdir(parents=True)
+    (site / "ioda_line.py").write_text(textwrap.dedent(TASK_MODULE))
+    (site / "line_conf" / "task.yaml").write_text("max_steps: 40\n")
+    (site / "line_conf" / "user" / "line_to_origin.yaml").write_text(
+        "_target_: ioda_line.ToOrigin\ngain: 5.0\n")
+    info = site / "ioda_line-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ioda-line\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[ioda]\nline = ioda_line\n")
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.setattr(plugins, "_pm", None)
+    yield site
+    sys.modules.pop("ioda_line", None)
+    plugins._pm = None
+
+
+def compose_cfg(tmp_path, *overrides):
+    register_plugin_configs()
+    with initialize_config_module("ioda.conf", version_base="1.3"):
+        return compose("config", overrides=[f"cache_dir={tmp_path / 'cache'}", "progress=false",
+                                            *overrides])
+
+
+def test_the_task_is_registered_and_composes_with_its_own_user(installed_task, tmp_path):
+    assert set(ioda.registry("task")) >= {"line", "nav2d", "pour"}
+    cfg = compose_cfg(tmp_path, "task=line")
+    assert cfg.task.name == "line" and cfg.task.max_steps == 40
+    assert cfg.user.name == "line_to_origin" and cfg.user.task == "line"
+
+
+@pytest.mark.parametrize("condition", ["rl", "stop", "ioda"])
+def test_the_task_runs_in_ioda_bench_under_each_condition(installed_task, tmp_path, condition):
+    cfg = compose_cfg(tmp_path, "task=line", f"condition={condition}", "detector=knn", "episodes=3")
+    summary = run(cfg, tmp_path / "out")
+    rows = pd.read_csv(tmp_path / "out" / "results.csv")
+    assert len(rows) == 3 and set(rows["task"]) == {"line"} and summary["trials"] == 3
+    assert (rows["final_distance"] >= 0).all() and (rows["steps"] >= 1).all()
+    assert rows["expectation_deviation"].notna().all()
+    again = run(cfg, tmp_path / "again")  # the same seed gives the same numbers (timing aside)
+    assert {k: v for k, v in again.items() if k != "ioda_ms_per_step"} == \
+        {k: v for k, v in summary.items() if k != "ioda_ms_per_step"}
+
+
+def test_a_glob_sweep_over_tasks_includes_it_and_the_report_ranks_it(installed_task, tmp_path):
+    sweep = tmp_path / "sweep"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(installed_task), *sys.path])}
+    done = subprocess.run(
+        [sys.executable, "-m", "ioda.bench.app", "-m", "task=glob(*)", "condition=rl",
+         "episodes=1", "progress=false", "task.max_steps=20",
+         f"hydra.sweep.dir={sweep}", f"cache_dir={tmp_path / 'cache'}"],
+        capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
+    assert done.returncode == 0, done.stderr[-3000:]
+    tasks = {json.loads(p.read_text())["config"]["task"]["name"] for p in sweep.glob("*/summary.json")}
+    assert tasks >= {"line", "nav2d", "pour"} and not list(sweep.glob("*/error.json"))
+    assert report_main([str(sweep)]) == 0  # in this process, where the task is registered
+    report = (sweep / "report" / "report.md").read_text()
+    assert "## line" in report and "final_distance" in report
