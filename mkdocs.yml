@@ -26,9 +26,11 @@ theme:
 
 nav:
   - Overview: index.md
+  - Install: install.md
   - Quickstart: quickstart.md
   - Concepts: concepts.md
   - Write a plugin: plugins.md
+  - Add a task: tasks.md
   - Sweeps: sweeps.md
   - Benchmarks: benchmarks.md
   - Performance: performance.md

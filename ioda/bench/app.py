@@ -1,6 +1,6 @@
 """``ioda-bench``: one task under one condition, detector, metric, search and user.
 
-Example::
+Example:
 
     ioda-bench task=nav2d condition=ioda detector=deep_svdd metric=l1 search=kdtree
     ioda-bench -m condition=rl,stop,ioda task.variant=leave_penalty,return

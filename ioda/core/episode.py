@@ -28,7 +28,7 @@ ENDS = ("success", "terminated", "truncated", "max_steps", "error")
 class User:
     """A simulated user: commands the user's axes from what it observes.
 
-    Subclasses implement :meth:`act`; :meth:`reset` starts an episode and :meth:`observe`
+    Subclasses implement `act`; `reset` starts an episode and `observe`
     sees every new observation after the env stepped (both do nothing by default).
     """
 

@@ -2,7 +2,7 @@
 
 A plugin module (built-in or from another package's ``ioda`` entry point) implements any
 of these with ``@ioda.hookimpl`` and returns a list of classes. Each class carries a
-unique ``name`` by which configs and :func:`ioda.registry` select it.
+unique ``name`` by which configs and [`ioda.registry`][ioda.registry] select it.
 """
 
 from __future__ import annotations
@@ -15,19 +15,19 @@ hookimpl = pluggy.HookimplMarker("ioda")
 
 @hookspec
 def register_detectors() -> list[type]:
-    """Return OOD detector classes (subclasses of :class:`ioda.Detector`)."""
+    """Return OOD detector classes (subclasses of [`ioda.Detector`][ioda.Detector])."""
 
 
 @hookspec
 def register_metrics() -> list[type]:
-    """Return distance metric classes (subclasses of :class:`ioda.Metric`)."""
+    """Return distance metric classes (subclasses of [`ioda.Metric`][ioda.Metric])."""
 
 
 @hookspec
 def register_searches() -> list[type]:
-    """Return projection search classes (subclasses of :class:`ioda.Search`)."""
+    """Return projection search classes (subclasses of [`ioda.Search`][ioda.Search])."""
 
 
 @hookspec
 def register_tasks() -> list[type]:
-    """Return benchmark task classes (subclasses of :class:`ioda.Task`)."""
+    """Return benchmark task classes (subclasses of [`ioda.Task`][ioda.Task])."""

@@ -58,7 +58,7 @@ def get_plugin_manager() -> pluggy.PluginManager:
 def registry(kind: Kind) -> dict[str, type]:
     """Return ``{name: class}`` of every registered plugin of ``kind``.
 
-    Raises :class:`IODAError` for an unknown kind, a class without a ``name``, a class of
+    Raises `IODAError` for an unknown kind, a class without a ``name``, a class of
     the wrong base, or two plugins claiming one name.
     """
     if kind not in _HOOKS:

@@ -6,7 +6,7 @@ through [ioda.registry][]`("task")` and never name it. Registering must stay che
 import the physics, the policy's framework and torch inside [Task.setup][ioda.Task.setup],
 not at the top of the module that registers the task.
 
-A run of ``ioda-bench`` uses a task like this::
+A run of ``ioda-bench`` uses a task like this:
 
     setup = task.setup(cfg.task)                      # env, policy, history, partition, ...
     controller = Controller(setup.policy, setup.partition, condition, ioda=step,

@@ -1,7 +1,7 @@
 """``make demo``: the paper's simulation, rl vs stop vs ioda on both nav2d variants.
 
 Runs ``ioda-bench`` in-process for each variant and condition (Deep SVDD + L1, as in
-the paper), prints one comparison table and writes a Fig. 2 style picture::
+the paper), prints one comparison table and writes a Fig. 2 style picture:
 
     python -m ioda.tasks.nav2d.demo --episodes 50 --out outputs/demo
 """

@@ -31,7 +31,7 @@ def collect_history(model, env_kwargs: dict[str, Any] | None = None, n_rollouts:
 
     Args:
         model: a stable-baselines3 model (anything with ``predict(obs, deterministic=True)``).
-        env_kwargs: :class:`Nav2DEnv` arguments (at least the ``variant``).
+        env_kwargs: `Nav2DEnv` arguments (at least the ``variant``).
         n_rollouts: how many episodes.
         seed: episode ``i`` is reset with seed ``seed + i``.
         progress: show a progress bar.

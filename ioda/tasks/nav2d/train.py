@@ -97,7 +97,7 @@ def train(variant: str, steps: int, seed: int, out: str | os.PathLike, *,
         eval_freq: evaluate every this many steps (default: ``steps // 20``, at least 100).
         eval_episodes: episodes per evaluation.
         net_arch: hidden widths of the actor and critics.
-        env_kwargs: extra :class:`Nav2DEnv` arguments.
+        env_kwargs: extra `Nav2DEnv` arguments.
         learning_starts: random steps before learning begins (capped at ``steps // 2``).
 
     Returns:

@@ -1,6 +1,6 @@
 """``PourEnv``: carry a cup of beads along a flower bed (the paper's flower-watering study).
 
-The robot (a Cartesian stand-in for the paper's Kinova Gen3, see :mod:`ioda.tasks.pour.model`)
+The robot (a Cartesian stand-in for the paper's Kinova Gen3, see [`ioda.tasks.pour.model`][ioda.tasks.pour.model])
 carries a cup from a start to a goal position. In the study, the RL policy drives the cup's
 x, y, z while a user drives the wrist roll to pour beads into five bins on scales.
 
@@ -86,10 +86,10 @@ class PourEnv(gym.Env):
     Args:
         n_beads: Beads in the cup (0 for fast training; 200 is the full study count).
         task: ``"carry"`` samples starts and goals (training); ``"bed"`` always carries from
-            :data:`BED_START` to :data:`BED_GOAL` (the study).
+            `BED_START` to `BED_GOAL` (the study).
         max_steps: Steps before truncation.
         curriculum: Goal-distance scale in ``[0, 1]`` for the carry task (see
-            :meth:`set_curriculum`).
+            `set_curriculum`).
         render_mode: ``None`` or ``"rgb_array"`` (offscreen).
         bead_radius: Bead radius (m).
         bead_mass: Bead mass (kg).

@@ -6,7 +6,7 @@
 * ``pour_performance.png`` (Fig. 4): pour error (mean and 95% CI) and time on task (mean
   and standard deviation, as in the paper) per condition, one group of bars per user.
 
-Usage::
+Usage:
 
     python -m ioda.tasks.pour.figures outputs/paper_pour --out docs/img/pour
 """

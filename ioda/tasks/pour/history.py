@@ -3,10 +3,10 @@
 In the study, users watched the robot carry a cup of beads to three locations before they
 took over the wrist. Here D holds, in this order:
 
-* episode 0: the study's own bed carry, :data:`BED_START` to :data:`BED_GOAL` (the user's
-  timing of the carry, see :func:`bed_carry`);
-* episodes 1 and 2: carries from :data:`BED_START` to two other locations
-  (:data:`FAMILIAR_GOALS`), which complete the paper's "three locations";
+* episode 0: the study's own bed carry, `BED_START` to `BED_GOAL` (the user's
+  timing of the carry, see `bed_carry`);
+* episodes 1 and 2: carries from `BED_START` to two other locations
+  (`FAMILIAR_GOALS`), which complete the paper's "three locations";
 * episodes 3 onwards: ``rollouts`` carries from random starts to random goals around the bed
   (``PourEnv(task="carry")``), so that the OOD detector has more than three paths to learn.
 
@@ -14,7 +14,7 @@ Every carry is a deterministic rollout of the carry policy with beads off: the o
 holds no bead state, and a level carry spills nothing. Rows are ``(state, episode id, next
 state, action)``, stored as float32, plus ``episode_goals`` ``(episodes, 3)``.
 
-Example::
+Example:
 
     python -m ioda.tasks.pour.history --rollouts 200 --out ioda/tasks/pour/histories/carry.npz
 """
@@ -40,7 +40,7 @@ CARRY_HISTORY = Path(__file__).parent / "histories" / "carry.npz"
 """The shipped history: the bed carry, two familiar carries and 200 random carries."""
 
 FAMILIAR_GOALS: tuple[tuple[float, float, float], ...] = ((0.1, 0.1, 0.35), (0.35, -0.1, 0.25))
-"""Goals of episodes 1 and 2, both carried from :data:`BED_START`."""
+"""Goals of episodes 1 and 2, both carried from `BED_START`."""
 
 BED_EPISODE = 0
 HISTORY_COMMAND = "python -m ioda.tasks.pour.history --rollouts 200 --out {path}"
@@ -137,7 +137,7 @@ def bed_carry(path: str | os.PathLike = CARRY_HISTORY,
               history: History | None = None) -> BedCarry:
     """The bed carry (episode 0) of the history file ``path``, as cup positions over time.
 
-    The goal of the bed carry is :data:`BED_GOAL`, so the cup position of a state is
+    The goal of the bed carry is `BED_GOAL`, so the cup position of a state is
     ``BED_GOAL - state[:3]``.
 
     Args:
@@ -157,7 +157,7 @@ def bed_carry(path: str | os.PathLike = CARRY_HISTORY,
 
 
 def episode_goals(path: str | os.PathLike) -> np.ndarray:
-    """The ``episode_goals`` array of a history file written by :func:`save_history`."""
+    """The ``episode_goals`` array of a history file written by `save_history`."""
     data = read_npz(path, "history")
     if "episode_goals" not in data:
         raise IODAError(f"{Path(path).name} has no episode_goals; recreate it with: "

@@ -6,7 +6,7 @@ the direction of travel (+x), so a positive roll tips the cup mouth toward -y an
 roll toward +y. Every joint is driven by a position servo and every moving body has
 ``gravcomp="1"``, so the arm holds itself up; only the beads load the servos.
 
-Layout (metres, world frame, z up)::
+Layout (metres, world frame, z up):
 
     cup carried from BED_START (-0.5, 0, 0.3) to BED_GOAL (+0.5, 0, 0.3)
     five bins ("flowers") centred at x = -0.4, -0.2, 0, 0.2, 0.4, y = 0, on the floor
@@ -21,7 +21,7 @@ cup at 0.5 rad/s, the first bead leaves at about 80-85 deg and the cup is empty 
 115 deg. Physics options (CG solver, elliptic cones, 50 iterations, 2 ms step, bead
 ``margin=0``, ``solref="0.01 1"``) keep 200 beads at roughly real time on one core.
 
-:func:`build_xml` turns a :class:`PourLayout` into an XML string; :meth:`PourLayout.validate`
+`build_xml` turns a `PourLayout` into an XML string; `PourLayout.validate`
 rejects layouts that cannot work (overlapping beads or bins, too many beads for the cup).
 """
 
@@ -233,7 +233,7 @@ def build_xml(layout: PourLayout | None = None) -> str:
         The MJCF document as a string.
 
     Raises:
-        IODAError: If the layout is invalid (see :meth:`PourLayout.validate`).
+        IODAError: If the layout is invalid (see `PourLayout.validate`).
     """
     lay = (layout or PourLayout()).validate()
     rng = JOINT_RANGE

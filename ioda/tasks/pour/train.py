@@ -1,11 +1,11 @@
-"""Train the SAC carry policy for :class:`~ioda.tasks.pour.env.PourEnv` (beads off).
+"""Train the SAC carry policy for [`PourEnv`][ioda.tasks.pour.env.PourEnv] (beads off).
 
-Usage::
+Usage:
 
     python -m ioda.tasks.pour.train --steps 30000 --seed 0 --out ioda/tasks/pour/policies/carry.zip
 
 The start-goal distance grows linearly over the first ``curriculum_steps`` steps
-(:meth:`PourEnv.set_curriculum`). Every ``eval_every`` steps the policy is evaluated
+(`PourEnv.set_curriculum`). Every ``eval_every`` steps the policy is evaluated
 deterministically on random carries and on the study's bed carry; the best checkpoint by
 score (random-carry success rate + 0.5 if the bed carry succeeds; ties: mean return) is
 written atomically to ``out``, so ``out`` always holds a complete zip.

@@ -3,11 +3,11 @@
 There are no human participants here. Two simulated users stand in for the paper's two
 extremes of how people plan their pours:
 
-* :class:`ExpectationUser` plans *from the familiarisation phase*: it takes from the bed carry
+* `ExpectationUser` plans *from the familiarisation phase*: it takes from the bed carry
   in D when the cup will be over each flower and executes the plan open-loop in time. It
   is the user the paper's hypotheses are about: its pours land where it expects only while
   the robot moves as it did in D.
-* :class:`ReactiveUser` *watches*: it rolls to pour when the cup is over the next bin, holds
+* `ReactiveUser` *watches*: it rolls to pour when the cup is over the next bin, holds
   the angle while beads flow, tips further when they stop, and rolls back when that bin's
   scale shows its share or the cup has moved off the bin.
 
@@ -106,8 +106,8 @@ class ExpectationUser(PourUser):
         hold_deg: roll the user returns to between pours (deg).
         speed: roll speed toward and away from the pour angle (fraction of the full rate).
         lead_s: how much earlier than the crossing each window is centred (s).
-        noise: std of the command noise (see :class:`PourUser`).
-        lag_steps: steps between seeing and acting (see :class:`PourUser`).
+        noise: std of the command noise (see `PourUser`).
+        lag_steps: steps between seeing and acting (see `PourUser`).
         rng: random generator of the noise.
 
     Example:
@@ -174,8 +174,8 @@ class ReactiveUser(PourUser):
         over_frac: how deep over a bin (fraction of ``bin_half``) the cup must be to pour.
         reading: info key of the bins' readings: ``"bin_mass_g"`` (counted) or ``"scale_g"``.
         direction: +1 when the cup travels toward +x, -1 toward -x.
-        noise: std of the command noise (see :class:`PourUser`).
-        lag_steps: steps between seeing and acting (see :class:`PourUser`).
+        noise: std of the command noise (see `PourUser`).
+        lag_steps: steps between seeing and acting (see `PourUser`).
         rng: random generator of the noise.
     """
 
