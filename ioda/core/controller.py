@@ -76,6 +76,9 @@ class Controller:
         ``ioda_seconds`` (time the IODA step took).
         """
         obs = np.asarray(obs)
+        if obs.ndim != 1:
+            raise IODAError(f"the controller acts on one observation of shape (d,), got shape "
+                            f"{obs.shape}; step a batch one row at a time")
         info: dict[str, Any] = {"ood": False, "policy_obs": obs, "distance": 0.0,
                                 "index": -1, "stopped": False, "ioda_seconds": 0.0}
         if self.condition == "ioda":
@@ -83,9 +86,12 @@ class Controller:
             imagined, ood, extra = self.ioda.imagine(obs)
             info["ioda_seconds"] = time.perf_counter() - t0
             if ood[0]:
+                # A float observation keeps its dtype; an integer one would round the
+                # imagined state, so the policy gets it as float64.
+                dtype = obs.dtype if obs.dtype.kind == "f" else np.float64
                 info.update(ood=True, distance=float(extra["distance"][0]),
                             index=int(extra["index"][0]),
-                            policy_obs=imagined[0].astype(obs.dtype, copy=False))
+                            policy_obs=imagined[0].astype(dtype, copy=False))
         robot_action = np.asarray(self.policy(info["policy_obs"]), dtype=np.float64)
         if self.condition == "stop" and self.failure(obs):
             robot_action = np.zeros_like(robot_action)

@@ -14,6 +14,13 @@ from ioda.core.validation import IODAError, as_states
 _FIELDS = ("states", "episode_ids", "next_states", "actions")
 
 
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``arr``."""
+    out = np.array(arr, copy=True)
+    out.flags.writeable = False
+    return out
+
+
 @dataclass(frozen=True)
 class History:
     """States ``(n, d)`` with the episode each came from, and optionally what followed.
@@ -36,7 +43,9 @@ class History:
     actions: np.ndarray | None = None
 
     def __post_init__(self):
-        states = as_states(self.states, name="history states", min_rows=1)
+        # Every array is copied and frozen: changing the caller's array after ioda.build
+        # cannot desynchronise an index from the history it was built on.
+        states = _frozen(as_states(self.states, name="history states", min_rows=1))
         n = len(states)
         ids = np.zeros(n, dtype=np.int64) if self.episode_ids is None else np.asarray(self.episode_ids)
         if ids.shape != (n,) or ids.dtype.kind not in "iu":
@@ -44,18 +53,20 @@ class History:
                 f"episode_ids must be an integer array of shape ({n},), "
                 f"got dtype {ids.dtype} shape {ids.shape}"
             )
+        if ids.dtype.kind == "u" and n and ids.max() > np.iinfo(np.int64).max:
+            raise IODAError(f"episode_ids must fit in int64; the largest is {ids.max()}")
         object.__setattr__(self, "states", states)
-        object.__setattr__(self, "episode_ids", ids.astype(np.int64))
+        object.__setattr__(self, "episode_ids", _frozen(ids.astype(np.int64)))
         if self.next_states is not None:
             nxt = as_states(self.next_states, states.shape[1], name="next_states")
             if len(nxt) != n:
                 raise IODAError(f"next_states must have {n} rows like states, got {len(nxt)}")
-            object.__setattr__(self, "next_states", nxt)
+            object.__setattr__(self, "next_states", _frozen(nxt))
         if self.actions is not None:
             act = as_states(self.actions, name="actions")
             if len(act) != n:
                 raise IODAError(f"actions must have {n} rows like states, got {len(act)}")
-            object.__setattr__(self, "actions", act)
+            object.__setattr__(self, "actions", _frozen(act))
 
     def __len__(self) -> int:
         return len(self.states)
@@ -72,6 +83,8 @@ class History:
 
     def first_episodes(self, n: int) -> History:
         """The rows of the first ``n`` distinct episodes (in order of appearance)."""
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise IODAError(f"first_episodes needs a positive number of episodes, got {n!r}")
         _, first = np.unique(self.episode_ids, return_index=True)
         keep = np.isin(self.episode_ids, self.episode_ids[np.sort(first)[:n]])
         return History(*(None if a is None else a[keep] for a in

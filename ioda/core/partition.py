@@ -46,6 +46,12 @@ class Partition:
         object.__setattr__(self, "robot_axes", robot)
 
     def _axes(self, axes, label) -> tuple[int, ...]:
+        if isinstance(axes, str | bytes) or not isinstance(axes, Sequence | np.ndarray):
+            raise IODAError(f"{label} must be a sequence of integer axes, got {axes!r}")
+        bad = [a for a in axes if isinstance(a, bool | np.bool_) or not isinstance(a, int | np.integer)]
+        if bad:
+            raise IODAError(f"{label} must hold integer axes, got {list(axes)!r} ({bad[0]!r} is "
+                            f"{type(bad[0]).__name__}); nothing is rounded or parsed")
         out = tuple(int(a) for a in axes)
         bad = [a for a in out if not 0 <= a < self.action_dim]
         if bad:
@@ -59,10 +65,11 @@ class Partition:
 
         ``user_action`` holds one value per user axis; ``robot_action`` is a full action
         vector (as a policy outputs it), of which only the robot axes are kept. Axes that
-        belong to neither side are zero.
+        belong to neither side are zero. A missing, non-numeric or non-finite action is
+        refused, naming who produced it.
         """
-        user = np.asarray(user_action, dtype=np.float64).reshape(-1)
-        robot = np.asarray(robot_action, dtype=np.float64).reshape(-1)
+        user = _action(user_action, "user_action (the user's command)")
+        robot = _action(robot_action, "robot_action (the policy's output)")
         if user.shape != (len(self.user_axes),):
             raise IODAError(
                 f"user_action must have {len(self.user_axes)} value(s) for axes "
@@ -76,4 +83,18 @@ class Partition:
         action = np.zeros(self.action_dim)
         action[list(self.user_axes)] = user
         action[list(self.robot_axes)] = robot[list(self.robot_axes)]
+        if not np.isfinite(action).all():
+            who = "user_action (the user's command)" if not np.isfinite(user).all() else \
+                "robot_action (the policy's output)"
+            raise IODAError(f"{who} is not finite: {action.tolist()}; a NaN or inf never "
+                            "reaches the env")
         return action
+
+
+def _action(value, who: str) -> np.ndarray:
+    if value is None:
+        raise IODAError(f"{who} is None; expected an array of numbers")
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "fiu":
+        raise IODAError(f"{who} must be numeric, got dtype {arr.dtype} ({value!r})")
+    return arr.astype(np.float64).reshape(-1)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import gymnasium as gym
@@ -9,6 +10,8 @@ import numpy as np
 
 from ioda.core.controller import Controller
 from ioda.core.validation import IODAError
+
+log = logging.getLogger("ioda")
 
 
 class PartitionedControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -25,8 +28,9 @@ class PartitionedControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
     Args:
         env: an env with a ``Box`` action space of the partition's ``action_dim``.
         controller: the partitioned controller of one condition.
-        clip: clip the full action to the env's action bounds (the default). With
-            ``clip=False`` an out-of-bounds action is an error instead.
+        clip: clip the full action to the env's action bounds (the default; each clip
+            that changes an action is logged at debug level and counted in
+            ``clipped_steps``). With ``clip=False`` an out-of-bounds action is an error.
 
     Example:
         >>> env = PartitionedControl(gym.make("MountainCarContinuous-v0"), controller)  # doctest: +SKIP
@@ -48,6 +52,7 @@ class PartitionedControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._obs: np.ndarray | None = None
         self.last_ioda_seconds = 0.0
         self.last_action: np.ndarray | None = None
+        self.clipped_steps = 0
 
     def reset(self, **kwargs) -> tuple[Any, dict]:
         obs, info = self.env.reset(**kwargs)
@@ -62,7 +67,12 @@ class PartitionedControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.last_ioda_seconds = ctrl_info.pop("ioda_seconds")
         space = self.env.action_space
         if self.clip:
-            action = np.clip(action, space.low, space.high)
+            clipped = np.clip(action, space.low, space.high)
+            if not np.array_equal(clipped, action):
+                self.clipped_steps += 1
+                log.debug("clipped action %s to the env's bounds: %s", action.tolist(),
+                          clipped.tolist())
+            action = clipped
         elif not (np.all(action >= space.low) and np.all(action <= space.high)):
             raise IODAError(f"action {action.tolist()} is outside the env's action bounds "
                             f"[{space.low.tolist()}, {space.high.tolist()}]; pass clip=True to clip")

@@ -1,0 +1,112 @@
+"""Careless input at the boundaries: no NaN reaches an env, nothing is silently coerced, D is frozen."""
+
+import numpy as np
+import pytest
+
+import ioda
+from ioda.core.synthetic import far_states, trajectories
+
+
+@pytest.fixture(scope="module")
+def step():
+    return ioda.build(trajectories(800, 2, seed=0), detector="knn", metric="l1", search="kdtree")
+
+
+# -- actions ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("user", "robot", "who"),
+    [
+        (None, [0.0, 0.0], "user_action .the user's command. is None"),
+        ([np.nan], [0.0, 0.0], "user_action .the user's command. is not finite"),
+        ([0.5], [0.0, np.inf], "robot_action .the policy's output. is not finite"),
+        (["a"], [0.0, 0.0], "user_action .the user's command. must be numeric"),
+    ],
+)
+def test_compose_refuses_missing_and_non_finite_actions_naming_who(user, robot, who):
+    with pytest.raises(ioda.IODAError, match=who):
+        ioda.Partition([0], 2).compose(user, robot)
+
+
+def test_a_nan_policy_action_never_reaches_the_env():
+    ctrl = ioda.Controller(lambda obs: np.array([np.nan, np.nan]), ioda.Partition([0], 2), "rl")
+    with pytest.raises(ioda.IODAError, match="policy's output"):
+        ctrl.act(np.zeros(2), [0.1])
+
+
+def test_out_of_bounds_actions_are_clipped_and_counted_or_refused():
+    import gymnasium as gym
+
+    class Line(gym.Env):
+        observation_space = gym.spaces.Box(-9.0, 9.0, shape=(2,))
+        action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,))
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return np.zeros(2, dtype=np.float32), {}
+
+        def step(self, action):
+            return np.asarray(action, dtype=np.float32), 0.0, False, False, {}
+
+    ctrl = ioda.Controller(lambda obs: np.array([0.0, 3.0]), ioda.Partition([0], 2), "rl")
+    clipping = ioda.PartitionedControl(Line(), ctrl)
+    clipping.reset(seed=0)
+    obs, *_ = clipping.step([0.5])
+    np.testing.assert_allclose(obs, [0.5, 1.0])
+    assert clipping.clipped_steps == 1
+    strict = ioda.PartitionedControl(Line(), ctrl, clip=False)
+    strict.reset(seed=0)
+    with pytest.raises(ioda.IODAError, match="outside the env's action bounds"):
+        strict.step([0.5])
+
+
+# -- coercions -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("axes", [[0.9], ["01"], "01", [True], [np.float64(1.0)]])
+def test_partition_axes_must_be_integers(axes):
+    with pytest.raises(ioda.IODAError, match="user_axes must"):
+        ioda.Partition(user_axes=axes, action_dim=3)
+
+
+def test_an_integer_observation_is_not_rounded_when_imagined(step):
+    seen = []
+    ctrl = ioda.Controller(lambda obs: seen.append(obs) or np.zeros(2), ioda.Partition([0], 2), "ioda",
+                           ioda=step)
+    far = far_states(step.history, 1, seed=1)[0]
+    _, info = ctrl.act(np.round(far).astype(np.int64), [0.0])
+    assert info["ood"]
+    np.testing.assert_array_equal(seen[0], step.history.states[info["index"]])
+    assert seen[0].dtype == np.float64
+
+
+def test_the_controller_refuses_a_batch_of_observations(step):
+    ctrl = ioda.Controller(lambda obs: np.zeros(2), ioda.Partition([0], 2), "ioda", ioda=step)
+    with pytest.raises(ioda.IODAError, match=r"one observation of shape \(d,\)"):
+        ctrl.act(np.zeros((3, 2)), [0.0])
+
+
+def test_episode_ids_beyond_int64_and_a_negative_episode_count_are_refused():
+    with pytest.raises(ioda.IODAError, match="fit in int64"):
+        ioda.History(np.zeros((2, 2)), np.array([0, 2**63], dtype=np.uint64))
+    history = ioda.History(np.zeros((4, 2)), np.array([0, 0, 1, 2]))
+    for n in (-1, 0, True, 1.5):
+        with pytest.raises(ioda.IODAError, match="positive number of episodes"):
+            history.first_episodes(n)
+    assert history.first_episodes(2).n_episodes == 2
+
+
+# -- a frozen history -------------------------------------------------------------------
+
+
+def test_changing_the_callers_array_after_build_changes_nothing():
+    states = trajectories(500, 2, seed=3).states.copy()
+    history = ioda.History(states)
+    step = ioda.build(history, detector="knn", metric="l1", search="kdtree")
+    states[:] = 1000.0  # the caller's array, after build
+    imagined, ood, info = step.imagine(np.array([5.0, 5.0]))
+    assert ood[0] and np.abs(imagined[0]).max() < 100
+    np.testing.assert_array_equal(imagined[0], history.states[info["index"][0]])
+    with pytest.raises(ValueError, match="read-only"):
+        history.states[0, 0] = 1.0
