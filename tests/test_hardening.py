@@ -110,3 +110,73 @@ def test_changing_the_callers_array_after_build_changes_nothing():
     np.testing.assert_array_equal(imagined[0], history.states[info["index"][0]])
     with pytest.raises(ValueError, match="read-only"):
         history.states[0, 0] = 1.0
+
+
+# -- results: resume and the report trust only whole jobs --------------------------------
+
+
+@pytest.fixture
+def finished_job(tmp_path):
+    from hydra import compose, initialize_config_module
+
+    from ioda.bench.app import run
+    from ioda.bench.configs import register_plugin_configs
+
+    register_plugin_configs()
+
+    def cfg(*extra):
+        with initialize_config_module("ioda.conf", version_base="1.3"):
+            return compose("config", overrides=["condition=rl", "episodes=3", "progress=false",
+                                                "task.max_steps=30", "task.history_rollouts=20",
+                                                f"cache_dir={tmp_path / 'cache'}", *extra])
+
+    out = tmp_path / "sweep" / "0"
+    run(cfg(), out)
+    return cfg, out, run
+
+
+def _mtime(path):
+    return path.stat().st_mtime_ns
+
+
+@pytest.mark.parametrize("damage", ["cut_rows", "random_bytes", "corrupt_summary", "drop_arrays"])
+def test_resume_reruns_a_job_whose_files_are_not_whole(finished_job, damage, caplog):
+    cfg, out, run = finished_job
+    results = out / "results.csv"
+    if damage == "cut_rows":
+        results.write_text("\n".join(results.read_text().splitlines()[:-1]) + "\n")
+    elif damage == "random_bytes":
+        results.write_bytes(np.random.default_rng(0).bytes(300))
+    elif damage == "corrupt_summary":
+        (out / "summary.json").write_text('{"summary": {"tri')
+    else:
+        (out / "trajectories.npz").unlink()
+    with caplog.at_level("WARNING", logger="ioda.bench"):
+        summary = run(cfg("resume=true"), out)
+    assert "not complete" in caplog.text and summary["trials"] == 3
+    import pandas as pd
+
+    assert len(pd.read_csv(results)) == 3
+
+
+def test_resume_skips_a_whole_job(finished_job):
+    cfg, out, run = finished_job
+    before = _mtime(out / "results.csv")
+    run(cfg("resume=true"), out)
+    assert _mtime(out / "results.csv") == before
+
+
+def test_the_report_lists_an_unreadable_job_and_reports_the_rest(finished_job, capsys):
+    from ioda.report.cli import main as report_main
+
+    cfg, out, run = finished_job
+    broken = out.parent / "1"
+    run(cfg("seed=1"), broken)
+    (broken / "results.csv").write_bytes(b"\x00\xff garbage")
+    assert report_main([str(out.parent)]) == 0
+    assert "skipped 1:" in capsys.readouterr().err
+    report = (out.parent / "report" / "report.md").read_text()
+    assert "Unreadable jobs" in report and "- 1: results.csv is not the file" in report
+    import pandas as pd
+
+    assert set(pd.read_csv(out.parent / "report" / "results.csv")["job"].astype(str)) == {"0"}

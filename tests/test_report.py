@@ -73,7 +73,7 @@ def test_report_rebuilds_from_the_csv_alone(small_csv, capsys):
 
 def test_report_of_an_empty_directory_fails_clearly(tmp_path, capsys):
     assert report_main([str(tmp_path)]) == 2
-    assert "no job results" in capsys.readouterr().err
+    assert "no readable job results" in capsys.readouterr().err
 
 
 def test_two_constant_groups_that_differ_are_infinitely_apart():

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +18,7 @@ RESULTS_CSV = "results.csv"
 SUMMARY_JSON = "summary.json"
 ARRAYS_NPZ = "trajectories.npz"
 ERROR_JSON = "error.json"
+log = logging.getLogger("ioda.bench")
 
 
 def split_row(row: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -54,7 +57,9 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
 def write_results(out_dir: str | Path, rows: list[dict[str, Any]], config: dict) -> dict[str, Any]:
     """Write ``results.csv``, ``trajectories.npz`` and, last, ``summary.json`` into ``out_dir``.
 
-    ``summary.json`` is written last, so its presence marks a complete run; an
+    ``summary.json`` is written last, so its presence marks a run that finished; it
+    records the size and SHA-256 of the other two files, so that
+    [read_complete][ioda.core.results.read_complete] can tell them whole. An
     ``error.json`` left by an earlier failed attempt is removed.
     """
     out = Path(out_dir)
@@ -68,20 +73,67 @@ def write_results(out_dir: str | Path, rows: list[dict[str, Any]], config: dict)
     flat = {f"{key}_{i}": value for i, a in enumerate(arrays) for key, value in a.items()}
     atomic_write(out / ARRAYS_NPZ, lambda f: np.savez_compressed(f, **flat))
     summary = summarize(list(scalars))
-    document = {"summary": summary, "config": config}
+    files = {name: _digest(out / name) for name in (RESULTS_CSV, ARRAYS_NPZ)}
+    document = {"summary": summary, "config": config, "files": files}
     text = json.dumps(document, indent=2, default=float, allow_nan=False)
     atomic_write(out / SUMMARY_JSON, lambda f: f.write(text.encode()))
     (out / ERROR_JSON).unlink(missing_ok=True)  # an earlier failure of this job is resolved
     return summary
 
 
+def _digest(path: Path) -> dict[str, Any]:
+    data = path.read_bytes()
+    return {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def job_problem(out_dir: str | Path) -> str | None:
+    """Why the job in ``out_dir`` is not complete and whole, or None when it is.
+
+    Complete means: ``summary.json`` parses, and ``results.csv`` and ``trajectories.npz``
+    have the size and SHA-256 it recorded, with one row per trial it counted.
+    """
+    out = Path(out_dir)
+    try:
+        document = json.loads((out / SUMMARY_JSON).read_text())
+        files, trials = document["files"], int(document["summary"]["trials"])
+    except FileNotFoundError:
+        return f"no {SUMMARY_JSON}"
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        return f"{SUMMARY_JSON} is unreadable ({type(exc).__name__}: {exc})"
+    for name in (RESULTS_CSV, ARRAYS_NPZ):
+        try:
+            found = _digest(out / name)
+        except OSError as exc:
+            return f"{name} is missing or unreadable ({exc})"
+        if found != files.get(name):
+            return f"{name} is not the file {SUMMARY_JSON} recorded (truncated or changed)"
+    with open(out / RESULTS_CSV, newline="") as f:
+        rows = sum(1 for _ in csv.reader(f)) - 1
+    if rows != trials:
+        return f"{RESULTS_CSV} holds {rows} rows, {SUMMARY_JSON} counted {trials}"
+    return None
+
+
 def read_complete(out_dir: str | Path, config: dict) -> dict[str, Any] | None:
-    """The summary of a complete earlier run in ``out_dir`` with the same config, else None."""
-    path = Path(out_dir) / SUMMARY_JSON
-    if not (path.exists() and (Path(out_dir) / RESULTS_CSV).exists()):
+    """The summary of a complete, whole earlier run in ``out_dir`` with the same config.
+
+    None when there is none; a folder with results that are not whole (see
+    [job_problem][ioda.core.results.job_problem]) or that ran too few episodes is
+    logged as a warning and run again.
+    """
+    out = Path(out_dir)
+    if not (out / SUMMARY_JSON).exists():
         return None
-    document = json.loads(path.read_text())
-    return document["summary"] if document.get("config") == config else None
+    problem = job_problem(out)
+    if problem is None:
+        document = json.loads((out / SUMMARY_JSON).read_text())
+        if document.get("config") != config:
+            return None
+        if document["summary"]["trials"] == config.get("episodes", document["summary"]["trials"]):
+            return document["summary"]
+        problem = f"it ran {document['summary']['trials']} episodes, not {config['episodes']}"
+    log.warning("resume: %s holds results that are not complete (%s); running it again", out, problem)
+    return None
 
 
 def write_error(out_dir: str | Path, columns: dict[str, Any], error: BaseException,

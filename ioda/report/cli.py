@@ -39,11 +39,14 @@ def main(argv: list[str] | None = None) -> int:
         frame = pd.read_csv(args.source)
         out = args.out or args.source.parent
     elif args.source.is_dir():
+        skipped: list[str] = []
         try:
-            frame = collect(args.source)
+            frame = collect(args.source, skipped)
         except FileNotFoundError as exc:
             print(f"ioda-report: {exc}", file=sys.stderr)
             return 2
+        for line in skipped:
+            print(f"ioda-report: skipped {line}", file=sys.stderr)
         out = args.out or args.source / "report"
         buffer = io.StringIO()
         frame.to_csv(buffer, index=False)
@@ -53,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     figures = task_figures(frame, args.source, out) if args.source.is_dir() else {}
-    report = write_report(frame, out, figures)
+    report = write_report(frame, out, figures, skipped if args.source.is_dir() else None)
     print(f"{len(frame)} rows; report in {report}")
     return 0
 

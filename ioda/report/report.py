@@ -125,11 +125,13 @@ def _slug(text: str) -> str:
 
 
 def write_report(frame: pd.DataFrame, out_dir: str | Path,
-                 figures: dict[str, list[Path]] | None = None) -> Path:
+                 figures: dict[str, list[Path]] | None = None,
+                 skipped: list[str] | None = None) -> Path:
     """Write ``report.md`` and its pictures into ``out_dir`` from the collected ``frame``.
 
     ``figures`` maps a task to pictures already drawn into ``out_dir`` (its trajectory
-    plots, which need the job folders, not just the CSV).
+    plots, which need the job folders, not just the CSV); ``skipped`` lists the job
+    folders left out as unreadable, with the reason.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -137,6 +139,8 @@ def write_report(frame: pd.DataFrame, out_dir: str | Path,
              f"{len(frame)} rows from {frame['job'].nunique()} job(s). Means with 95% "
              "confidence intervals; independent-samples t-tests with JZS Bayes factors "
              "(Cauchy prior, r = 1/sqrt(2)), as in the paper.", ""]
+    if skipped:
+        parts += ["## Unreadable jobs (left out)", "", *[f"- {line}" for line in skipped], ""]
     if "error" in frame:
         failed = frame[frame["error"].notna() & (frame["error"].astype(str) != "")]
         if len(failed):
