@@ -155,3 +155,22 @@ def test_experiment_presets_compose_as_sweeps(experiment):
         cfg = compose("config", overrides=[f"+experiment={experiment}"], return_hydra_config=True)
     assert str(cfg.hydra.mode) == "RunMode.MULTIRUN"
     assert cfg.hydra.sweeper.params
+
+
+@pytest.mark.parametrize("override", ["episodes=abc", "seed=abc", "detector.quantile=abc",
+                                      "detector=knn", "progress=maybe", "search.leafsize=1.5"])
+def test_a_value_of_the_wrong_type_is_a_hydra_error_before_any_work(cfg_of, override):
+    if override == "detector=knn":  # the control: a right-typed choice composes
+        assert cfg_of(override, "detector.k=3").detector.k == 3
+        return
+    from omegaconf.errors import ValidationError
+
+    with pytest.raises((ConfigCompositionException, ValidationError)):
+        cfg_of(override)
+
+
+@pytest.mark.parametrize("override", ["episodes=0", "episodes=-1", "seed=-2"])
+def test_an_out_of_range_option_fails_before_any_work(cfg_of, tmp_path, override):
+    with pytest.raises(ioda.IODAError, match=override.split("=")[0]):
+        run(cfg_of(override, *FAST[1:]), tmp_path / "out")
+    assert not (tmp_path / "out").exists()

@@ -21,7 +21,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from ioda.bench.configs import build_step, register_plugin_configs, user_factory
+from ioda.bench.configs import build_step, check_options, register_plugin_configs, user_factory
 from ioda.core.controller import Controller
 from ioda.core.episode import run_episode
 from ioda.core.plugins import get_plugin
@@ -54,6 +54,7 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
     task's ``setup``, before the first episode. With ``resume=true``, a complete earlier
     run of the same config in ``out_dir`` is returned without running again.
     """
+    check_options(cfg)
     config = OmegaConf.to_container(cfg, resolve=True)
     for key in RUN_OPTIONS:  # how to run, not what: excluded from the identity of a result
         config.pop(key, None)

@@ -8,6 +8,10 @@ choice of the ``user`` group, and every ``experiment/*.yaml`` a preset.
 
 from __future__ import annotations
 
+import dataclasses
+import types
+import typing
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +33,68 @@ def _plain(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
+@dataclasses.dataclass
+class BenchOptions:
+    """The schema of ``ioda-bench``'s own options: Hydra refuses a value of the wrong type."""
+
+    seed: int = 0
+    episodes: int = 10
+    progress: bool = True
+    cache_dir: str | None = ".ioda_cache"
+    resume: bool = False
+    task: Any = None
+    condition: Any = None
+    detector: Any = None
+    metric: Any = None
+    search: Any = None
+    user: Any = None
+
+
+def check_options(cfg: DictConfig) -> None:
+    """Refuse option values of the right type but out of range, before any work."""
+    if cfg.episodes < 1:
+        raise IODAError(f"episodes={cfg.episodes} must be a positive integer")
+    if cfg.seed < 0:
+        raise IODAError(f"seed={cfg.seed} must be a non-negative integer")
+
+
+def _schema_type(hint: Any) -> Any:
+    """The OmegaConf field type for a plugin parameter's annotation (``Any`` when untyped)."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        rest = [a for a in args if a is not type(None)]
+        inner = _schema_type(rest[0]) if len(rest) == 1 else Any
+        return Any if inner is Any else typing.Optional[inner]  # noqa: UP045 (OmegaConf needs it)
+    if hint in (int, float, str, bool):
+        return hint
+    if origin in (tuple, list, Sequence) and args and args[0] in (int, float, str, bool):
+        return list[args[0]]
+    if origin is dict:
+        return dict[str, Any]
+    return Any
+
+
+def plugin_schema(kind: str, name: str, cls: type) -> Any:
+    """A typed config node of a plugin: its ``__init__`` defaults, typed by its annotations.
+
+    ``detector.quantile=abc`` is then Hydra's error, before anything runs.
+    """
+    try:
+        hints = typing.get_type_hints(cls.__init__)
+    except Exception:  # noqa: BLE001 - an annotation that does not resolve is left untyped
+        hints = {}
+    fields: list[tuple[str, Any, Any]] = [("name", str, dataclasses.field(default=name))]
+    for key, default in cls.default_params().items():
+        default = _plain(default)
+        kind_of = _schema_type(hints.get(key, Any))
+        if default is None and kind_of is not Any and typing.get_origin(kind_of) is not typing.Union:
+            kind_of = typing.Optional[kind_of]  # noqa: UP045
+        value = (dataclasses.field(default_factory=lambda d=default: d) if isinstance(default, list | dict)
+                 else dataclasses.field(default=default))
+        fields.append((key, kind_of, value))
+    return dataclasses.make_dataclass(f"{kind}_{name}_config", fields)
+
+
 def _yaml(path: Path) -> dict[str, Any]:
     node = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
     if not isinstance(node, dict):
@@ -39,15 +105,16 @@ def _yaml(path: Path) -> dict[str, Any]:
 def register_plugin_configs() -> None:
     """Store the config groups of every registered plugin and task.
 
-    Each plugin node is ``{name: <plugin name>, **<its __init__ defaults>}``; overriding a
-    key the plugin does not take is a Hydra error. Two tasks declaring one user name is
+    Each plugin node is ``{name: <plugin name>, **<its __init__ defaults>}``, typed by the
+    ``__init__`` annotations; overriding a key the plugin does not take, or giving a value
+    of the wrong type, is a Hydra error. Two tasks declaring one user name is
     an error naming both.
     """
     cs = ConfigStore.instance()
+    cs.store(name="bench_options", node=BenchOptions)
     for kind in PLUGIN_GROUPS:
         for name, cls in registry(kind).items():
-            node = {"name": name, **{k: _plain(v) for k, v in cls.default_params().items()}}
-            cs.store(group=kind, name=name, node=node)
+            cs.store(group=kind, name=name, node=plugin_schema(kind, name, cls))
     owners: dict[str, str] = {}
     for name, task in registry("task").items():
         conf = Path(task.conf_dir)

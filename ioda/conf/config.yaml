@@ -2,6 +2,7 @@
 # detector/metric/search options come from the registered plugins' own defaults; each
 # task brings its own config node, its users (the `user` group) and its presets.
 defaults:
+  - bench_options     # the typed schema of the options below (ioda.bench.configs.BenchOptions)
   - task: nav2d
   - condition: ioda
   - detector: deep_svdd
