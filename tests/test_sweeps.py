@@ -1,6 +1,7 @@
 """Real Hydra multiruns of ioda-bench in a subprocess: joblib, resume, failures, submitit."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -56,3 +57,27 @@ def test_submitit_local_runs_the_cluster_code_path(tmp_path):
                  "hydra.launcher.timeout_min=10")
     assert done.returncode == 0, done.stderr[-3000:]
     assert len(summaries(tmp_path)) == 2
+
+
+def test_a_native_crash_in_one_job_is_recorded_and_the_sweep_goes_on(tmp_path):
+    """A detector whose fit aborts the process (as a failed C++ assertion does)."""
+    site = tmp_path / "site"
+    (site / "ioda_abort-0.1.dist-info").mkdir(parents=True)
+    (site / "ioda_abort.py").write_text(
+        "import os\nimport ioda\n\n"
+        "class Abort(ioda.Detector):\n    name = 'abort'\n\n"
+        "    def _fit(self, X):\n        os.abort()\n\n"
+        "    def _score(self, X):\n        return X[:, 0]\n\n"
+        "@ioda.hookimpl\ndef register_detectors():\n    return [Abort]\n")
+    (site / "ioda_abort-0.1.dist-info" / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: ioda-abort\nVersion: 0.1\n")
+    (site / "ioda_abort-0.1.dist-info" / "entry_points.txt").write_text("[ioda]\nabort = ioda_abort\n")
+    command = [sys.executable, "-m", "ioda.bench.app", "-m", *FAST, "condition=ioda",
+               "detector=abort,knn", f"hydra.sweep.dir={tmp_path / 'sweep'}",
+               f"cache_dir={tmp_path / 'cache'}"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), *sys.path])}
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
+    assert done.returncode == 1, done.stderr[-3000:]
+    (error,) = (tmp_path / "sweep").glob("*/error.json")
+    assert "signal SIGABRT" in json.loads(error.read_text())["error"]
+    assert len(summaries(tmp_path)) == 1  # the knn job ran after the crash

@@ -25,7 +25,7 @@ from ioda.bench.configs import build_step, check_options, register_plugin_config
 from ioda.core.controller import Controller
 from ioda.core.episode import run_episode
 from ioda.core.plugins import get_plugin
-from ioda.core.results import read_complete, write_error, write_results
+from ioda.core.results import ERROR_JSON, read_complete, write_error, write_results
 from ioda.core.wrapper import PartitionedControl
 
 RUN_OPTIONS = ("resume", "progress")
@@ -100,21 +100,50 @@ def format_summary(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _job(cfg: DictConfig, out_dir: str, sweep: bool) -> None:
+    """Run one job; in a sweep, a failing job records its error and lets the others run."""
+    try:
+        summary = run(cfg, out_dir)
+    except Exception as exc:
+        if not sweep:
+            raise
+        write_error(out_dir, config_columns(cfg), exc, traceback.format_exc())
+        log.error("job in %s failed: %s: %s", out_dir, type(exc).__name__, exc)
+        return
+    print(format_summary(summary))
+    print(f"results in {out_dir}")
+
+
+def _isolated_job(cfg: DictConfig, out_dir: str) -> None:
+    """A sweep job in a child process, so a native crash (a C++ abort) fails only this job.
+
+    The child records Python errors itself; when it dies by a signal or exits without a
+    record, the parent writes ``error.json`` naming how it died, and the sweep goes on.
+    """
+    import multiprocessing
+    import signal
+
+    child = multiprocessing.get_context("fork").Process(target=_job, args=(cfg, out_dir, True))
+    child.start()
+    child.join()
+    if child.exitcode == 0 or (Path(out_dir) / ERROR_JSON).exists():
+        return
+    code = child.exitcode
+    how = (f"signal {signal.Signals(-code).name}" if code < 0 else f"exit code {code}")
+    crash = RuntimeError(f"the job's process died ({how}): a native crash, e.g. an assertion "
+                         "in a C or C++ library")
+    write_error(out_dir, config_columns(cfg), crash, "")
+    log.error("job in %s crashed: %s", out_dir, how)
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def _main(cfg: DictConfig) -> None:
     hydra_cfg = HydraConfig.get()
     out_dir = hydra_cfg.runtime.output_dir
-    try:
-        summary = run(cfg, out_dir)
-    except Exception as exc:
-        if hydra_cfg.mode != RunMode.MULTIRUN:
-            raise
-        # In a sweep, one failing job records its error and lets the others run.
-        write_error(out_dir, config_columns(cfg), exc, traceback.format_exc())
-        log.error("job %s failed: %s: %s", hydra_cfg.job.num, type(exc).__name__, exc)
-        return
-    print(format_summary(summary))
-    print(f"results in {out_dir}")
+    if hydra_cfg.mode == RunMode.MULTIRUN:
+        _isolated_job(cfg, out_dir)
+    else:
+        _job(cfg, out_dir, sweep=False)
 
 
 def main() -> None:
