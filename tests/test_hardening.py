@@ -180,3 +180,20 @@ def test_the_report_lists_an_unreadable_job_and_reports_the_rest(finished_job, c
     import pandas as pd
 
     assert set(pd.read_csv(out.parent / "report" / "results.csv")["job"].astype(str)) == {"0"}
+
+
+# -- files -------------------------------------------------------------------------------
+
+
+def test_a_bit_flipped_npz_and_a_directory_target_give_clear_errors(tmp_path):
+    history = ioda.History(np.random.default_rng(0).normal(size=(200, 3)))
+    path = history.save(tmp_path / "h.npz")
+    data = bytearray(path.read_bytes())
+    for i in range(100, len(data), 97):
+        data[i] ^= 0xFF
+    (tmp_path / "bad.npz").write_bytes(bytes(data))
+    with pytest.raises(ioda.IODAError, match="bad.npz is not a readable history file"):
+        ioda.History.load(tmp_path / "bad.npz")
+    (tmp_path / "dir.npz").mkdir()
+    with pytest.raises(ioda.IODAError, match="it is a directory"):
+        history.save(tmp_path / "dir.npz")

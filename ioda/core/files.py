@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
@@ -21,13 +22,15 @@ def _umask() -> int:
     return mask
 
 
-_READ_ERRORS = (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile)
+_READ_ERRORS = (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
 
 
 @contextmanager
 def atomic_path(path: str | os.PathLike):
     """Yield a temporary path beside ``path``; it replaces ``path`` only if the block succeeds."""
     path = Path(path)
+    if path.is_dir():
+        raise IODAError(f"cannot write {str(path)!r}: it is a directory; give a file path")
     path.parent.mkdir(parents=True, exist_ok=True)
     # The temporary name keeps the suffix, for writers that insist on one (SB3's ``.zip``).
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
