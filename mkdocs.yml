@@ -34,6 +34,7 @@ nav:
   - Sweeps: sweeps.md
   - Benchmarks: benchmarks.md
   - Performance: performance.md
+  - Safety and reliability: safety.md
   - API reference:
       - ioda: reference/index.md
       - ioda.core: reference/core.md
