@@ -1,5 +1,6 @@
 """ioda: partitioned control of learned robot policies with Imaginary Out-of-Distribution Actions."""
 
+import ioda.tasks  # noqa: F401  (registers the built-in tasks' envs with gymnasium)
 from ioda.core.base import Detector, Metric, Search
 from ioda.core.build import build
 from ioda.core.controller import CONDITIONS, Controller, EpisodePredicate, sb3_policy
@@ -13,8 +14,6 @@ from ioda.core.step import IODA
 from ioda.core.task import Task, TaskSetup, Trial
 from ioda.core.validation import IODAError, NotFittedError
 from ioda.core.wrapper import PartitionedControl
-
-import ioda.tasks  # noqa: E402, F401  (registers the built-in tasks' envs with gymnasium)
 
 __version__ = "0.1.0"
 

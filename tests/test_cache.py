@@ -58,3 +58,20 @@ def test_a_cached_index_over_an_embedding_of_another_width_loads(tmp_path):
     assert sorted(second.cache_hits) == ["metric", "search"]
     far = far_states(history, 4)
     np.testing.assert_array_equal(first.imagine(far)[2]["index"], second.imagine(far)[2]["index"])
+
+
+def test_a_progress_bar_does_not_force_a_refit(tmp_path):
+    history = trajectories(300, 2, seed=0)
+    cache = ArtefactCache(tmp_path)
+    ioda.build(history, "deep_svdd", "l1", "kdtree", detector_params={"epochs": 2}, cache=cache)
+    again = ioda.build(history, "deep_svdd", "l1", "kdtree", cache=cache,
+                       detector_params={"epochs": 2, "progress": True})
+    assert again.provenance["cache_hits"] == ["detector"]
+
+
+def test_only_plugins_that_declare_cacheable_are_cached(tmp_path):
+    history = trajectories(300, 2, seed=0)
+    cache = ArtefactCache(tmp_path)
+    for _ in range(2):
+        step = ioda.build(history, "iforest", "mahalanobis", "kdtree", cache=cache)
+    assert step.provenance["cache_hits"] == [] and not any(tmp_path.iterdir())

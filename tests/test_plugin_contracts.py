@@ -1,32 +1,49 @@
-"""Every registered plugin passes its public conformance check."""
+"""Every registered plugin passes each named conformance check, reported on its own."""
 
 import pytest
 
 import ioda
-from ioda.core.checks import check_detector, check_metric, check_search
+from ioda.core.checks import parametrize_with_checks
+
+PLUGINS = [cls for kind in ("detector", "metric", "search") for cls in ioda.registry(kind).values()]
 
 
-@pytest.mark.parametrize("name", list(ioda.registry("detector")))
-def test_detector_contract(name):
-    params = {"epochs": 5} if name == "deep_svdd" else None
-    check_detector(ioda.get_plugin("detector", name), params=params)
+@parametrize_with_checks(PLUGINS)
+def test_registered_plugin(check):
+    check()
 
 
-@pytest.mark.parametrize("name", list(ioda.registry("metric")))
-def test_metric_contract(name):
-    check_metric(ioda.get_plugin("metric", name))
+@parametrize_with_checks([ioda.get_plugin("search", "faiss")(index="hnsw")], min_recall=0.95)
+def test_faiss_hnsw(check):
+    check()
 
 
-@pytest.mark.parametrize("name", list(ioda.registry("search")))
-def test_search_contract(name):
-    check_search(ioda.get_plugin("search", name))
+@parametrize_with_checks([
+    ioda.get_plugin("detector", "pyod")(model="KNN", params={}),
+    ioda.get_plugin("detector", "pyod")(model="IForest", params={}),
+    ioda.get_plugin("detector", "pyod")(model="DeepSVDD", params={"epochs": 5, "verbose": 0}),
+])
+def test_pyod_adapter_model(check):
+    check()
 
 
-def test_faiss_hnsw_contract_and_recall():
-    check_search(ioda.get_plugin("search", "faiss"), params={"index": "hnsw"}, min_recall=0.95)
+def test_ids_name_the_plugin_and_the_check():
+    mark = parametrize_with_checks([ioda.get_plugin("detector", "knn")])
+    ids = [param.id for param in mark.args[1]]
+    assert "KNN-check_far_states_flagged" in ids
+    assert "KNN-check_shared_search_scores_match" in ids  # knn declares shares_search
+    assert len(ids) == len(set(ids))
 
 
-@pytest.mark.parametrize("model", ["KNN", "IForest", "DeepSVDD"])
-def test_pyod_adapter_models(model):
-    params = {"epochs": 5, "verbose": 0} if model == "DeepSVDD" else {}
-    check_detector(ioda.get_plugin("detector", "pyod"), params={"model": model, "params": params})
+def test_check_detector_names_the_failing_check():
+    class Constant(ioda.Detector):
+        name = "constant"
+
+        def _fit(self, X):
+            self.fitted_ = True
+
+        def _score(self, X):
+            return X[:, 0] * 0.0
+
+    with pytest.raises(AssertionError, match="check_far_states_score_higher: states far from D"):
+        ioda.core.checks.check_detector(Constant)

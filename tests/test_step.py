@@ -37,9 +37,83 @@ def test_in_distribution_states_pass_through_unchanged(history):
 def test_knn_detector_shares_the_projection_index(history):
     step = ioda.build(history, detector="knn", metric="l1", search="kdtree")
     assert step.detector.search_ is step.search
+    assert step.provenance["detector_shares_search"] is True
     far = far_states(history, 5, seed=3)
     _, _, info = step.imagine(far)
     np.testing.assert_allclose(info["score"], step.detector.score(far))
+
+
+def test_provenance_records_what_runs(history):
+    step = ioda.build(history, detector="iforest", metric="l2", search="faiss")
+    assert step.provenance == {
+        "detector": "iforest", "metric": "l2", "search": "faiss", "search_fallback": None,
+        "detector_shares_search": False, "cache_hits": [],
+    }
+
+
+@pytest.fixture(scope="module")
+def parts(history):
+    metric = ioda.create("metric", "l1").fit(history.states)
+    return {
+        "detector": ioda.create("detector", "iforest").fit(history.states),
+        "metric": metric,
+        "search": ioda.create("search", "kdtree").fit(history.states, metric),
+    }
+
+
+def test_ioda_takes_fitted_parts_and_their_provenance(history, parts):
+    step = ioda.IODA(parts["detector"], parts["search"], history, metric=parts["metric"],
+                     search_fallback="faiss->kdtree", cache_hits=["search"])
+    assert step.provenance["search_fallback"] == "faiss->kdtree"
+    assert step.provenance["cache_hits"] == ["search"] and step.metric is parts["metric"]
+    _, ood, _ = step.imagine(far_states(history, 2))
+    assert ood.all()
+
+
+@pytest.mark.parametrize(
+    ("part", "message"),
+    [
+        ("detector", r"the detector iforest is not fitted \(it has no threshold_\)"),
+        ("search", "the search kdtree is not fitted"),
+        ("metric", "the metric l1 is not fitted"),
+    ],
+)
+def test_ioda_refuses_an_unfitted_part(history, parts, part, message):
+    given = dict(parts)
+    given[part] = ioda.create(part, given[part].name)
+    with pytest.raises(ioda.IODAError, match=message):
+        ioda.IODA(given["detector"], given["search"], history, metric=given["metric"])
+
+
+def test_ioda_refuses_parts_fitted_on_another_dimension(history, parts):
+    narrow = ioda.create("detector", "iforest").fit(history.states[:, :3])
+    with pytest.raises(ioda.IODAError, match="detector iforest cannot handle states of the "
+                                             "history's dimension 4.*expected 3"):
+        ioda.IODA(narrow, parts["search"], history)
+    metric = ioda.create("metric", "l1").fit(history.states[:, :3])
+    search = ioda.create("search", "brute").fit(history.states[:, :3], metric)
+    with pytest.raises(ioda.IODAError, match="search brute cannot handle states"):
+        ioda.IODA(parts["detector"], search, history)
+
+
+def test_only_a_declared_ability_shares_the_search(history, parts):
+    with pytest.raises(ioda.IODAError, match="iforest does not declare shares_search"):
+        ioda.IODA(parts["detector"], parts["search"], history, detector_shares_search=True)
+    knn = ioda.create("detector", "knn").fit_with_search(history.states, parts["search"])
+    step = ioda.IODA(knn, parts["search"], history, detector_shares_search=True)
+    far = far_states(history, 4, seed=8)
+    _, _, info = step.imagine(far)
+    np.testing.assert_allclose(info["score"], knn.score(far))
+
+
+def test_the_step_skips_revalidation_only_for_template_methods(parts):
+    from ioda_public_plugins import MeanDistance
+
+    from ioda.core.base import takes_check_input
+
+    assert takes_check_input(parts["detector"].score)
+    assert takes_check_input(parts["search"].query) and takes_check_input(parts["metric"].embed)
+    assert not takes_check_input(MeanDistance().score)
 
 
 def test_single_state_is_a_batch_of_one(history):
@@ -51,7 +125,7 @@ def test_single_state_is_a_batch_of_one(history):
 @pytest.mark.parametrize(
     ("state", "message"),
     [
-        (np.array([0.0, np.nan, 0.0, 0.0]), "must be finite; row 0 column 1 is nan"),
+        (np.array([0.0, np.nan, 0.0, 0.0]), r"must be finite; row 0 column 1 is nan \(NaN and inf"),
         (np.array([0.0, np.inf, 0.0, 0.0]), "must be finite"),
         (np.zeros(3), "dimension 3, expected 4"),
     ],

@@ -1,29 +1,80 @@
-"""The three plugin contracts: :class:`Detector`, :class:`Metric` and :class:`Search`.
+"""The three plugin contracts: detectors, metrics and searches.
 
-Plugins subclass these, set a ``name`` and register through the ``ioda`` hooks. Following
-scikit-learn, ``__init__`` only stores keyword arguments, ``fit`` returns ``self`` and learned
-attributes end in ``_``. Every method takes a batch ``(n, d)``; a single state ``(d,)`` is
-accepted as a batch of one.
+Plugins subclass [`Detector`][ioda.core.base.Detector], [`Metric`][ioda.core.base.Metric]
+or [`Search`][ioda.core.base.Search], set a `name` and register through the `ioda`
+hooks. They are scikit-learn estimators (subclasses of `sklearn.base.BaseEstimator`):
+`__init__` only stores keyword arguments, `fit` returns `self`, learned attributes end
+in `_`, and `get_params`, `set_params`, `sklearn.base.clone` and the `repr` come from
+scikit-learn. Every method takes a batch `(n, d)`; a single state `(d,)` is accepted as
+a batch of one.
+
+**The contract is the public methods.** [`ioda.build`][ioda.core.build.build] and the
+[`IODA`][ioda.core.step.IODA] step call only these:
+
+| plugin   | what ioda calls                                              | declared        |
+| -------- | ------------------------------------------------------------ | --------------- |
+| detector | `fit(X)` (sets `threshold_`), `score(X)`                     | `shares_search` |
+| metric   | `fit(X)`; `embed(X)` if `p` is set, else `pairwise(X, Y)`    | `p`, `fits_history` |
+| search   | `fit(states, metric)`, `query(X, k)`                         | `supported_p`, `exact` |
+
+`predict`, `decision_function` and `distance` come from the base classes, built on
+those.
+
+A plugin may override those public methods directly, the way scikit-learn and PyOD
+users write estimators, or fill in the convenience template of the base class
+(`_fit`/`_score`, `_embed`, `_build`/`_query`), whose public methods validate the
+input and then call the template.
+
+**Validation stays out of the hot path** the way scikit-learn's
+`DecisionTreeRegressor.predict(X, check_input=False)` keeps it out: the template
+methods `Detector.score`, `Metric.embed` and `Search.query` take a keyword
+`check_input`; the step (and a search embedding its queries) validates a state once
+and passes `check_input=False` only where
+[`takes_check_input`][ioda.core.base.takes_check_input] says the method is the
+template's own. A plugin that overrides a public method is called with the plain
+signature.
+
+**Optional abilities are declared**, as class attributes the contract names, never
+discovered: `Detector.shares_search`, `Metric.fits_history`, `Component.cacheable`.
 """
 
 from __future__ import annotations
 
 import inspect
+import types
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from ioda.core.validation import IODAError, as_states, check_fitted
 
 
-class Component:
-    """Shared behaviour of plugin classes: a name and introspectable parameters."""
+class Component(BaseEstimator):
+    """Shared by the plugin contracts: a `name`, scikit-learn parameters, declared traits.
+
+    Attributes:
+        name: the unique name by which configs and
+            [`ioda.registry`][ioda.core.plugins.registry] select the plugin.
+        test_params: constructor arguments that make the conformance checks of
+            [`ioda.core.checks`][ioda.core.checks] fast (fewer epochs, say); declared by
+            the plugin so no test special-cases it.
+        cosmetic_params: parameters that change how fitting looks (a progress bar), not
+            what it produces; left out of the keys of [`ioda.core.cache`][ioda.core.cache].
+        cacheable: the plugin implements `save(path)` and a classmethod `load(path)`
+            (a search: `load(path, metric)`), so the artefact cache of
+            [`ioda.build`][ioda.core.build.build] can store it.
+    """
 
     name: ClassVar[str]
+    test_params: ClassVar[dict[str, Any]] = {}
+    cosmetic_params: ClassVar[frozenset[str]] = frozenset()
+    cacheable: ClassVar[bool] = False
 
     @classmethod
     def default_params(cls) -> dict[str, Any]:
-        """The keyword arguments of ``__init__`` with their defaults (the plugin's config)."""
+        """The keyword arguments of `__init__` with their defaults (the plugin's config)."""
         params = {}
         for p in inspect.signature(cls.__init__).parameters.values():
             if p.name == "self" or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
@@ -31,42 +82,59 @@ class Component:
             params[p.name] = None if p.default is inspect.Parameter.empty else p.default
         return params
 
-    def get_params(self) -> dict[str, Any]:
-        """The current values of the ``__init__`` parameters."""
-        return {k: getattr(self, k) for k in self.default_params()}
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
-        return f"{type(self).__name__}({args})"
-
 
 class Metric(Component):
     """A distance between states.
 
-    Most metrics are an embedding followed by an Lp norm: set ``p`` and implement
-    :meth:`embed`, and every search can index the embedded history. A metric with no
-    embedding sets ``p = None`` and overrides :meth:`pairwise`; only exact brute force
-    can serve it.
+    Most metrics are an embedding followed by an Lp norm: set `p` and implement
+    `embed` (or the template's `_embed`), and every search can index the embedded
+    history. A metric with no embedding sets `p = None` and overrides `pairwise`; only
+    exact brute force can serve it.
+
+    Attributes:
+        p: the norm of the embedding, or None for a metric with only `pairwise`.
+        fits_history: the metric implements `fit_history(history)`, which
+            [`ioda.build`][ioda.core.build.build] then calls instead of
+            `fit(history.states)`, so it can learn from episodes and actions.
     """
 
     p: ClassVar[float | None] = None
+    fits_history: ClassVar[bool] = False
 
-    def fit(self, X) -> Metric:
-        """Learn data-dependent parameters from the history ``X``; returns ``self``."""
+    def fit(self, X, y=None) -> Metric:
+        """Learn data-dependent parameters from the history `X`; returns `self`.
+
+        Args:
+            X: the history's states `(n, d)`.
+            y: ignored; there for scikit-learn's `fit(X, y=None)` convention.
+        """
         self.dim_ = as_states(X, name="history").shape[1]
         return self
 
-    def embed(self, X) -> np.ndarray:
-        """Map states ``(n, d)`` to the space where the distance is an Lp norm."""
-        check_fitted(self, "dim_")
-        return self._embed(as_states(X, self.dim_))
+    def fit_history(self, history) -> Metric:
+        """Fit on a whole [`History`][ioda.core.history.History]; only where `fits_history` is True."""
+        raise IODAError(f"metric {self.name!r} does not fit on a whole history "
+                        "(fits_history is False); call fit(history.states)")
+
+    def embed(self, X, *, check_input: bool = True) -> np.ndarray:
+        """Map states `(n, d)` to the space where the distance is an Lp norm.
+
+        Args:
+            X: states `(n, d)` or one state `(d,)`.
+            check_input: False skips validating `X` (and that the metric is fitted), for a
+                caller that validated it with [`as_states`][ioda.core.validation.as_states].
+        """
+        if check_input:
+            check_fitted(self, "dim_")
+            X = as_states(X, self.dim_)
+        return self._embed(X)
 
     def _embed(self, X: np.ndarray) -> np.ndarray:
-        """``embed`` on input already validated; searches call this on the hot path."""
+        """The template's embedding, on input already validated."""
         raise IODAError(f"metric {self.name!r} has no embedding; only brute-force search serves it")
 
     def pairwise(self, X, Y) -> np.ndarray:
-        """Distances ``(n, m)`` between every row of ``X`` and every row of ``Y``."""
+        """Distances `(n, m)` between every row of `X` and every row of `Y`."""
         EX, EY = self.embed(X), self.embed(Y)
         diff = np.abs(EX[:, None, :] - EY[None, :, :])
         if self.p == 1:
@@ -76,7 +144,7 @@ class Metric(Component):
         return (diff**self.p).sum(-1) ** (1.0 / self.p)
 
     def distance(self, X, Y) -> np.ndarray:
-        """Row-wise distances ``(n,)`` between ``X[i]`` and ``Y[i]``."""
+        """Row-wise distances `(n,)` between `X[i]` and `Y[i]`."""
         X, Y = as_states(X, name="X"), as_states(Y, X.shape[1], name="Y")
         if len(X) != len(Y):
             raise IODAError(f"X and Y must have the same number of rows, got {len(X)} and {len(Y)}")
@@ -89,9 +157,16 @@ class Metric(Component):
 class Search(Component):
     """Nearest-neighbour search over the history under a metric.
 
-    ``supported_p`` lists the norms the search can index natively in the metric's
-    embedding (``None``: any metric, through ``metric.pairwise``). ``exact`` says whether
-    ``query`` returns the true nearest neighbours.
+    Implement the public `fit(states, metric)` and `query(X, k)`, or the template's
+    `_build(states)` and `_query(X, k)`: the template's `fit` validates and stores
+    `metric_`, `dim_` and `n_`; `_query` gets validated queries, which
+    `self._embed_queries(X)` maps through the metric's embedding without validating
+    them again.
+
+    Attributes:
+        supported_p: the norms the search can index natively in the metric's embedding
+            (None: any metric, through `metric.pairwise`).
+        exact: whether `query` returns the true nearest neighbours.
     """
 
     supported_p: ClassVar[tuple[float, ...] | None] = (1, 2)
@@ -99,76 +174,171 @@ class Search(Component):
 
     @classmethod
     def serves(cls, metric: Metric) -> bool:
-        """Whether this search can index ``metric`` natively."""
+        """Whether this search can index `metric` natively."""
         return cls.supported_p is None or metric.p in cls.supported_p
 
     def fit(self, states, metric: Metric) -> Search:
-        """Index ``states`` under ``metric`` (already fitted); returns ``self``."""
-        check_fitted(metric, "dim_")
-        states = as_states(states, metric.dim_, name="history", min_rows=1)
+        """Index `states` under `metric` (already fitted); returns `self`."""
+        states = as_states(states, name="history", min_rows=1)
+        check_fitted(metric)
         if not self.serves(metric):
             raise IODAError(
                 f"search {self.name!r} cannot serve metric {metric.name!r} (p={metric.p}); "
                 f"it supports embedding metrics with p in {list(self.supported_p)}. "
                 "Use search=brute for this metric."
             )
-        self.metric_ = metric
-        self.dim_ = states.shape[1]
-        self.n_ = states.shape[0]
+        self._attach(metric, len(states), states.shape[1])
         self._build(states)
         return self
 
-    def _build(self, states: np.ndarray) -> None:
-        raise NotImplementedError
+    def _attach(self, metric: Metric, n: int, dim: int) -> None:
+        """Record what the index serves; the template's `fit` and a `load` call this."""
+        self.metric_ = metric
+        self.dim_ = dim
+        self.n_ = n
+        self._embed_unchecked = takes_check_input(metric.embed)
 
-    def query(self, X, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(distances, indices)``, each ``(n, k)``, nearest first."""
-        check_fitted(self, "metric_")
-        X = as_states(X, self.dim_)
+    def _embed_queries(self, X: np.ndarray) -> np.ndarray:
+        """The metric's embedding of queries `X` already validated."""
+        if self._embed_unchecked:
+            return self.metric_.embed(X, check_input=False)
+        return self.metric_.embed(X)
+
+    def _build(self, states: np.ndarray) -> None:
+        raise NotImplementedError(f"search {self.name!r} must implement fit or _build")
+
+    def query(self, X, k: int = 1, *, check_input: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Return `(distances, indices)`, each `(n, k)`, nearest first.
+
+        Args:
+            X: query states `(n, d)` or one state `(d,)`.
+            k: neighbours per query, between 1 and the number of states indexed.
+            check_input: False skips validating `X` (and that the search is fitted), for a
+                caller that validated it with [`as_states`][ioda.core.validation.as_states].
+        """
+        if check_input:
+            check_fitted(self, "metric_")
+            X = as_states(X, self.dim_)
         if not 1 <= k <= self.n_:
             raise IODAError(f"k must be between 1 and the history size {self.n_}, got {k}")
         return self._query(X, k)
 
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        raise NotImplementedError
+        raise NotImplementedError(f"search {self.name!r} must implement query or _query")
 
 
 class Detector(Component):
     """An out-of-distribution detector fitted on the history D.
 
-    Subclasses implement ``_fit`` and ``_score``; the base class validates input and
-    calibrates ``threshold_`` as the ``quantile`` of the scores on D, so that about
-    ``1 - quantile`` of D is flagged.
+    The contract is PyOD's outlier-detector convention, where it does not clash with
+    ioda's: `fit(X)` returns `self` and sets `threshold_`; `score(X)` (also
+    `decision_function(X)`) is higher for more unfamiliar states; `predict(X)` is
+    `score(X) > threshold_`. Unlike PyOD's 0/1 labels (and scikit-learn's -1/+1),
+    `predict` returns bool, True where a state is out of distribution: what
+    Algorithm 1 branches on. `quantile` plays the part of PyOD's `1 - contamination`.
+
+    The template: implement `_fit(X)` and `_score(X)` on validated input; the base class
+    validates, calibrates `threshold_` as the `quantile` of the scores on D (so about
+    `1 - quantile` of D is flagged) and keeps those scores in `decision_scores_`.
+
+    Attributes:
+        shares_search: the detector scores a state by its neighbours' distances, so it
+            can reuse the projection's search: it implements
+            `fit_with_search(X, search)`, `score_from_distances(distances)`, and has an
+            int `k`, the number of neighbours `score_from_distances` reads. The step
+            then queries once for both the score and the projection.
     """
+
+    shares_search: ClassVar[bool] = False
 
     def __init__(self, quantile: float = 0.99):
         self.quantile = quantile
 
-    def fit(self, X) -> Detector:
-        """Fit on the history ``X`` ``(n, d)`` and calibrate ``threshold_``; returns ``self``."""
+    def fit(self, X, y=None) -> Detector:
+        """Fit on the history `X` `(n, d)` and calibrate `threshold_`; returns `self`.
+
+        Args:
+            X: the history's states, at least 2.
+            y: ignored; there for scikit-learn's `fit(X, y=None)` convention.
+        """
+        X = self._check_history(X)
+        self._fit(X)
+        return self._calibrate(X)
+
+    def _check_history(self, X) -> np.ndarray:
+        """Validate the history and `quantile`; sets `dim_`. For templates' `fit` paths."""
         X = as_states(X, name="history", min_rows=2)
         if not 0.0 < self.quantile <= 1.0:
             raise IODAError(f"quantile must be in (0, 1], got {self.quantile}")
         self.dim_ = X.shape[1]
-        self._fit(X)
-        self.threshold_ = float(np.quantile(self._training_scores(X), self.quantile))
+        return X
+
+    def _calibrate(self, X: np.ndarray) -> Detector:
+        """Set `decision_scores_` and `threshold_` from the scores of the history."""
+        self.decision_scores_ = np.asarray(self._training_scores(X), dtype=np.float64)
+        self.threshold_ = float(np.quantile(self.decision_scores_, self.quantile))
         return self
 
     def _fit(self, X: np.ndarray) -> None:
-        raise NotImplementedError
+        raise NotImplementedError(f"detector {self.name!r} must implement fit or _fit")
 
     def _score(self, X: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        raise NotImplementedError(f"detector {self.name!r} must implement score or _score")
 
     def _training_scores(self, X: np.ndarray) -> np.ndarray:
         """Scores of the history itself, used to calibrate the threshold."""
         return self._score(X)
 
-    def score(self, X) -> np.ndarray:
-        """Unfamiliarity ``(n,)``: higher means further from the history."""
-        check_fitted(self, "threshold_")
-        return self._score(as_states(X, self.dim_))
+    def score(self, X, *, check_input: bool = True) -> np.ndarray:
+        """Unfamiliarity `(n,)`: higher means further from the history.
+
+        Args:
+            X: states `(n, d)` or one state `(d,)`.
+            check_input: False skips validating `X` (and that the detector is fitted),
+                for a caller that validated it with
+                [`as_states`][ioda.core.validation.as_states].
+        """
+        if check_input:
+            check_fitted(self, "threshold_")
+            X = as_states(X, self.dim_)
+        return self._score(X)
+
+    def decision_function(self, X) -> np.ndarray:
+        """`score(X)` under PyOD's name: higher is more abnormal.
+
+        (scikit-learn's outlier detectors use the opposite sign: higher is more normal.)
+        """
+        return self.score(X)
 
     def predict(self, X) -> np.ndarray:
-        """``(n,)`` bool: True where a state is out of distribution."""
+        """`(n,)` bool: True where a state is out of distribution (`score > threshold_`)."""
         return self.score(X) > self.threshold_
+
+    def fit_with_search(self, X, search: Search) -> Detector:
+        """Fit on `X` through an already fitted `search` over `X`; only where `shares_search`."""
+        raise IODAError(f"detector {self.name!r} does not share a search (shares_search is False)")
+
+    def score_from_distances(self, distances: np.ndarray) -> np.ndarray:
+        """The score from `(n, >= k)` neighbour distances; only where `shares_search`."""
+        raise IODAError(f"detector {self.name!r} does not share a search (shares_search is False)")
+
+
+# The template methods that take `check_input`; `takes_check_input` trusts only these.
+_TAKES_CHECK_INPUT = frozenset({Detector.score, Metric.embed, Search.query})
+
+
+def takes_check_input(method: Callable) -> bool:
+    """Whether the bound `method` may be called with `check_input=False`.
+
+    True only where it is the base class's own template method (`Detector.score`,
+    `Metric.embed`, `Search.query`), which ioda knows accepts the flag; a plugin's own
+    override is called with the plain signature. A caller that validated its input
+    with [`as_states`][ioda.core.validation.as_states] (the step, a search embedding
+    its queries) uses this to skip validating it again.
+
+    Example:
+        >>> from ioda.plugins.metrics.lp import L1
+        >>> takes_check_input(L1().embed)
+        True
+    """
+    return isinstance(method, types.MethodType) and method.__func__ in _TAKES_CHECK_INPUT

@@ -1,14 +1,16 @@
-"""Build an :class:`~ioda.core.step.IODA` step from plugin names."""
+"""Build an [`IODA`][ioda.core.step.IODA] step from plugin names: all fitting happens here."""
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import Any, Literal
 
-from ioda.core.cache import ArtefactCache, artefact_key, fingerprint
+from ioda.core.base import Component
+from ioda.core.cache import ArtefactCache, artefact_key, fingerprint, key_params
 from ioda.core.history import History
 from ioda.core.plugins import create, get_plugin
-from ioda.core.step import IODA
+from ioda.core.step import IODA, check_history
 from ioda.core.validation import IODAError
 
 log = logging.getLogger("ioda")
@@ -27,19 +29,25 @@ def build(
     on_incompatible: Literal["fallback", "error"] = "fallback",
     cache: ArtefactCache | None = None,
 ) -> IODA:
-    """Fit a detector, a metric and a search, chosen by name, on ``history``.
+    """Fit a detector, a metric and a search, chosen by name, on `history`.
 
-    A detector that scores by nearest-neighbour distance (``knn``) is given the
-    projection's own search, so a control step queries the index once. A metric with
-    a ``fit_history`` method is fitted on the whole history (episodes, actions).
+    Only the plugins' public methods and declared abilities are used:
 
-    When ``search`` cannot serve ``metric`` natively, ``on_incompatible="fallback"``
-    uses exact brute force instead, logs a warning and records it in the step's
-    ``search_fallback``; ``"error"`` raises.
+    - the metric is fitted with `fit(history.states)`, or `fit_history(history)` when
+      it declares `fits_history` (the learned metric: episodes and actions);
+    - the search with `fit(history.states, metric)`;
+    - the detector with `fit(history.states)`, or, when it declares `shares_search`
+      (`knn`), with `fit_with_search(history.states, search)`: it then scores
+      through the projection's own search, so a control step queries the index once
+      (the step's `provenance["detector_shares_search"]` says so).
 
-    With a ``cache``, fitted artefacts that can save themselves (Deep SVDD, the learned
-    metric, faiss indexes) are loaded when an earlier job fitted them on the same
-    history with the same parameters. ``step.cache_hits`` lists which were.
+    When `search` cannot serve `metric` natively, `on_incompatible="fallback"` uses
+    exact brute force instead, logs a warning and records it in the step's
+    `provenance["search_fallback"]`; `"error"` raises.
+
+    With a `cache`, fitted artefacts of plugins that declare `cacheable` (Deep SVDD,
+    the learned metric, faiss indexes) are loaded when an earlier job fitted them on the
+    same history with the same parameters; `provenance["cache_hits"]` lists which were.
 
     Example:
         >>> import ioda, numpy as np
@@ -49,20 +57,22 @@ def build(
     """
     if on_incompatible not in ("fallback", "error"):
         raise IODAError(f"on_incompatible must be 'fallback' or 'error', got {on_incompatible!r}")
+    check_history(history)
     history_key = fingerprint(history) if cache is not None else ""
     hits: list[str] = []
 
-    def fitted(kind, obj, fit, load, *parents):
+    def fitted(kind: str, obj: Component, fit: Callable[[], Any], load: Callable[[Any], Any],
+               *parents: str) -> tuple[Any, str]:
         if cache is None:
-            return fit(), artefact_key(kind, obj.name, obj.get_params(), *parents)
-        key = artefact_key(kind, obj.name, obj.get_params(), history_key, *parents)
+            return fit(), artefact_key(kind, obj.name, key_params(obj), *parents)
+        key = artefact_key(kind, obj.name, key_params(obj), history_key, *parents)
         result, hit = cache.get_or_fit(kind, obj, key, fit, load)
         if hit:
             hits.append(kind)
         return result, key
 
     metric_obj = create("metric", metric, **(metric_params or {}))
-    fit_metric = (lambda: metric_obj.fit_history(history)) if hasattr(metric_obj, "fit_history") \
+    fit_metric = (lambda: metric_obj.fit_history(history)) if type(metric_obj).fits_history \
         else (lambda: metric_obj.fit(history.states))
     metric_obj, metric_key = fitted("metric", metric_obj, fit_metric,
                                     lambda p: type(metric_obj).load(p))
@@ -73,16 +83,14 @@ def build(
                     search, metric, metric_obj.p, FALLBACK_SEARCH)
         search, search_params = FALLBACK_SEARCH, None
     search_obj = create("search", search, **(search_params or {}))
-    search_obj, search_key = fitted(
-        "search", search_obj, lambda: search_obj.fit(history.states, metric_obj),
-        lambda p: type(search_obj).load(p, metric_obj), metric_key)
+    search_obj, _ = fitted("search", search_obj, lambda: search_obj.fit(history.states, metric_obj),
+                           lambda p: type(search_obj).load(p, metric_obj), metric_key)
     detector_obj = create("detector", detector, **(detector_params or {}))
-    if hasattr(detector_obj, "fit_with_search"):
-        detector_obj.fit_with_search(history.states, search_obj)
+    shares = type(detector_obj).shares_search
+    if shares:  # fitted through the search just built: nothing of its own to cache
+        detector_obj = detector_obj.fit_with_search(history.states, search_obj)
     else:
         detector_obj, _ = fitted("detector", detector_obj, lambda: detector_obj.fit(history.states),
                                  lambda p: type(detector_obj).load(p))
-    step = IODA(detector_obj, search_obj, history)
-    step.search_fallback = fallback
-    step.cache_hits = hits
-    return step
+    return IODA(detector_obj, search_obj, history, metric=metric_obj,
+                detector_shares_search=shares, search_fallback=fallback, cache_hits=hits)

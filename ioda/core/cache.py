@@ -1,9 +1,9 @@
 """A cache of fitted artefacts shared by many jobs, keyed by everything that determines them.
 
-A plugin takes part when it can write and read itself without pickle: a detector or
-metric with ``save(path)`` and a classmethod ``load(path)``, a search with ``save(path)``
-and ``load(path, metric)``. Everything else is refitted, which is cheap for the
-built-ins that do not take part.
+A plugin takes part when it declares `cacheable = True` and so can write and read itself
+without pickle: a detector or metric with `save(path)` and a classmethod `load(path)`, a
+search with `save(path)` and `load(path, metric)`. Everything else is refitted, which is
+cheap for the built-ins that do not take part.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ioda.core.base import Component
 from ioda.core.history import History
 
 log = logging.getLogger("ioda.cache")
@@ -33,17 +34,29 @@ def fingerprint(history: History) -> str:
     return digest.hexdigest()
 
 
+def key_params(obj: Component) -> dict[str, Any]:
+    """The parameters that determine what `obj` fits: its `__init__` parameters
+    (scikit-learn's `get_params(deep=False)`) less its declared `cosmetic_params`, such
+    as a progress bar, which must not force a refit.
+    """
+    params = obj.get_params(deep=False)
+    return {k: v for k, v in params.items() if k not in type(obj).cosmetic_params}
+
+
 def artefact_key(kind: str, name: str, params: dict[str, Any], *parents: str) -> str:
-    """A digest of one artefact: its kind, plugin name, parameters and what it was fitted on."""
+    """A digest of one artefact: its kind, plugin name, parameters and what it was fitted on.
+
+    Pass [`key_params(obj)`][ioda.core.cache.key_params] as `params`.
+    """
     document = json.dumps([CACHE_VERSION, kind, name, params, list(parents)], sort_keys=True,
                           default=str)
     return hashlib.sha256(document.encode()).hexdigest()
 
 
 class ArtefactCache:
-    """Fitted detectors, metrics and search indexes under ``root``, one ``.npz`` file each.
+    """Fitted detectors, metrics and search indexes under `root`, one `.npz` file each.
 
-    Entries are written whole or not at all (the plugins' ``save`` writes atomically), so
+    Entries are written whole or not at all (the plugins' `save` writes atomically), so
     jobs running in parallel can share a cache: at worst two fit the same entry.
     """
 
@@ -51,16 +64,16 @@ class ArtefactCache:
         self.root = Path(root)
 
     def path(self, kind: str, name: str, key: str) -> Path:
-        """Where the entry ``key`` of plugin ``name`` lives."""
+        """Where the entry `key` of plugin `name` lives."""
         return self.root / kind / f"{name}-{key[:24]}.npz"
 
     def get_or_fit(self, kind: str, obj: Any, key: str, fit: Callable[[], Any],
                    load: Callable[[Path], Any]) -> tuple[Any, bool]:
-        """The cached artefact for ``key``, or ``fit()`` saved under it; and whether it was a hit.
+        """The cached artefact for `key`, or `fit()` saved under it; and whether it was a hit.
 
-        Objects without ``save`` are fitted every time.
+        Objects of a class that does not declare `cacheable` are fitted every time.
         """
-        if not hasattr(obj, "save"):
+        if not type(obj).cacheable:
             return fit(), False
         path = self.path(kind, obj.name, key)
         if path.exists():

@@ -11,7 +11,8 @@ def trajectories(n_states: int, dim: int, *, steps: int = 100, seed: int = 0) ->
     """Smooth goal-directed rollouts: each episode drifts from a start toward a goal.
 
     States lie on curves like real rollouts do, not as uniform noise, which matters to
-    trees and graphs. Returns a :class:`History` with episode ids and next states.
+    trees and graphs. Returns a [`History`][ioda.core.history.History] with episode ids
+    and next states.
 
     Example:
         >>> h = trajectories(1000, 4, seed=0)

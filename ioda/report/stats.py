@@ -9,6 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import integrate, stats
 
+from ioda.core.validation import IODAError
+
 CAUCHY_SCALE = 1 / math.sqrt(2)  # the paper's prior scale r
 
 
@@ -28,7 +30,7 @@ def jzs_bayes_factor(t: float, nx: int, ny: int | None = None, r: float = CAUCHY
     else:
         n, df = nx * ny / (nx + ny), nx + ny - 2
     if df < 1:
-        raise ValueError(f"a t-test needs at least 1 degree of freedom, got nx={nx}, ny={ny}")
+        raise IODAError(f"a t-test needs at least 1 degree of freedom, got nx={nx}, ny={ny}")
 
     def integrand(g: float) -> float:
         a = 1 + n * g * r**2

@@ -3,13 +3,16 @@
 import ioda
 import numpy as np
 import pytest
-from ioda.core.checks import check_detector
+from ioda.core.checks import parametrize_with_checks
 
 from ioda_zscore import ZScore
 
 
-def test_zscore_meets_the_detector_contract():
-    check_detector(ZScore)
+# One test per conformance check (and per applicable scikit-learn estimator check),
+# reported as e.g. test_zscore_meets_the_contract[ZScore-check_far_states_flagged].
+@parametrize_with_checks([ZScore], sklearn=True)
+def test_zscore_meets_the_contract(check):
+    check()
 
 
 def test_zscore_is_registered_by_its_entry_point():

@@ -1,9 +1,9 @@
 """Deep SVDD (Ruff et al., 2018): the paper's OOD detector.
 
 A bias-free MLP maps states to a feature space where the history D is pulled toward a
-fixed center c; the score is the squared distance to c. Training runs in torch; scoring
-runs a numpy forward pass of the trained weights, so one control step does not pay
-torch's per-call overhead.
+fixed center c; the score is the squared distance to c. Training runs in torch (imported
+only then, so registering the plugin stays cheap); scoring runs a numpy forward pass of
+the trained weights, so one control step does not pay torch's per-call overhead.
 """
 
 from __future__ import annotations
@@ -11,17 +11,17 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-import torch
-from torch import nn
-from tqdm.auto import tqdm
 
 from ioda.core.base import Detector
 from ioda.core.files import atomic_write, read_npz
 from ioda.core.hookspecs import hookimpl
 from ioda.core.validation import IODAError, check_fitted
+
+if TYPE_CHECKING:
+    from torch import nn
 
 _FORMAT = "ioda.deep_svdd.v1"
 
@@ -45,6 +45,9 @@ class DeepSVDD(Detector):
     """
 
     name: ClassVar[str] = "deep_svdd"
+    test_params: ClassVar[dict[str, Any]] = {"epochs": 5}
+    cosmetic_params: ClassVar[frozenset[str]] = frozenset({"progress"})
+    cacheable: ClassVar[bool] = True
 
     def __init__(self, hidden_dims: tuple[int, ...] = (64, 32), epochs: int = 20,
                  batch_size: int = 256, lr: float = 1e-3, weight_decay: float = 1e-6,
@@ -59,6 +62,8 @@ class DeepSVDD(Detector):
         self.progress = progress
 
     def _network(self, dim: int) -> nn.Sequential:
+        from torch import nn
+
         layers: list[nn.Module] = []
         widths = [dim, *[int(w) for w in self.hidden_dims]]
         for i, (a, b) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
@@ -70,6 +75,10 @@ class DeepSVDD(Detector):
     def _fit(self, X: np.ndarray) -> None:
         if not self.hidden_dims:
             raise IODAError("hidden_dims must list at least one layer width, got ()")
+        import torch
+        from torch import nn
+        from tqdm.auto import tqdm
+
         self.mean_ = X.mean(axis=0)
         self.scale_ = X.std(axis=0) + 1e-8
         Z = torch.as_tensor((X - self.mean_) / self.scale_, dtype=torch.float32)
@@ -115,17 +124,19 @@ class DeepSVDD(Detector):
         return h.sum(1)
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the fitted detector to ``.npz``, whole or not at all."""
+        """Write the fitted detector to `.npz`, whole or not at all."""
         check_fitted(self, "threshold_")
         arrays = {f"weight_{i}": W for i, W in enumerate(self.weights_)}
         arrays.update(mean=self.mean_, scale=self.scale_, center=self.center_,
                       threshold=np.array(self.threshold_), format=np.array(_FORMAT),
-                      params=np.array(json.dumps(self.get_params())))
+                      params=np.array(json.dumps(self.get_params(deep=False))))
+        if getattr(self, "decision_scores_", None) is not None:  # absent from older files
+            arrays["decision_scores"] = self.decision_scores_
         return atomic_write(path, lambda f: np.savez(f, **arrays))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> DeepSVDD:
-        """Read a detector written by :meth:`save`; never unpickles."""
+        """Read a detector written by `save`; never unpickles."""
         path = Path(path)
         data = read_npz(path, "Deep SVDD")
         if str(data.get("format")) != _FORMAT:
@@ -141,6 +152,8 @@ class DeepSVDD(Detector):
         det.mean_, det.scale_ = data["mean"], data["scale"]
         det.center_, det.threshold_ = data["center"], float(data["threshold"])
         det.dim_ = len(det.mean_)
+        if "decision_scores" in data:
+            det.decision_scores_ = data["decision_scores"]
         shapes_ok = det.weights_ and det.weights_[0].shape[0] == det.dim_ and all(
             a.shape[1] == b.shape[0] for a, b in zip(det.weights_[:-1], det.weights_[1:], strict=True)
         ) and det.center_.shape == (det.weights_[-1].shape[1],)

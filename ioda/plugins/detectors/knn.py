@@ -6,7 +6,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ioda.core.base import Detector, Search
+from ioda.core.base import Detector, Search, takes_check_input
 from ioda.core.hookspecs import hookimpl
 from ioda.core.plugins import create
 from ioda.core.validation import IODAError
@@ -15,9 +15,10 @@ from ioda.core.validation import IODAError
 class KNN(Detector):
     """Score = distance from a state to its k-th nearest state of D under the metric.
 
-    Built by :func:`ioda.build`, it reuses the projection's search, so one query gives
-    both the score and the imagined state. Standalone, it builds its own ``metric`` and
-    ``search`` by name.
+    It declares `shares_search`: built by [`ioda.build`][ioda.core.build.build], it is
+    fitted with `fit_with_search` on the projection's search, so one query gives both
+    the score and the imagined state (and its own `metric` and `search` are not used).
+    Fitted alone with `fit`, it builds its own `metric` and `search` by name.
 
     Args:
         k: which neighbour's distance is the score.
@@ -25,11 +26,13 @@ class KNN(Detector):
         search: search name, when not sharing a search.
         quantile: the threshold is this quantile of the scores on D.
         calibration_size: how many states of D (drawn at random) calibrate the
-            threshold; each is scored against the rest of D.
+            threshold; each is scored against the rest of D, and `decision_scores_`
+            holds their scores.
         seed: seed of that draw.
     """
 
     name: ClassVar[str] = "knn"
+    shares_search: ClassVar[bool] = True
 
     def __init__(self, k: int = 5, metric: str = "l1", search: str = "kdtree",
                  quantile: float = 0.99, calibration_size: int = 10_000, seed: int = 0):
@@ -40,24 +43,21 @@ class KNN(Detector):
         self.calibration_size = calibration_size
         self.seed = seed
 
-    def fit_with_search(self, X, search: Search) -> KNN:
-        """Fit using an already fitted ``search`` over ``X`` (shared with the projection)."""
-        self._given_search = search
-        try:
-            return self.fit(X)
-        finally:
-            del self._given_search
-
     def _fit(self, X: np.ndarray) -> None:
+        metric = create("metric", self.metric).fit(X)
+        self._use(X, create("search", self.search).fit(X, metric))
+
+    def fit_with_search(self, X, search: Search) -> KNN:
+        """Fit through an already fitted `search` over `X` (shared with the projection)."""
+        X = self._check_history(X)
+        self._use(X, search)
+        return self._calibrate(X)
+
+    def _use(self, X: np.ndarray, search: Search) -> None:
         if not isinstance(self.k, int) or not 1 <= self.k < len(X):
             raise IODAError(f"k must be an integer in [1, {len(X) - 1}] for this history, got {self.k}")
-        search = getattr(self, "_given_search", None)
-        if search is None:
-            metric = create("metric", self.metric).fit(X)
-            search = create("search", self.search).fit(X, metric)
-        elif search.n_ != len(X):
-            raise IODAError(f"the shared search indexes {search.n_} states, the history has {len(X)}")
         self.search_ = search
+        self._query_unchecked = takes_check_input(search.query)
 
     def _training_scores(self, X: np.ndarray) -> np.ndarray:
         rng = np.random.default_rng(self.seed)
@@ -65,16 +65,22 @@ class KNN(Detector):
         if len(X) > self.calibration_size:
             rows = rng.choice(len(X), size=self.calibration_size, replace=False)
         # Ask for one extra neighbour: each calibration state finds itself first.
-        dist, _ = self.search_.query(X[rows], k=self.k + 1)
+        dist, idx = self.search_.query(X[rows], k=self.k + 1)
+        if idx.max() >= len(X):
+            raise IODAError(f"the search returned index {idx.max()}, but the history has "
+                            f"{len(X)} states: it must index exactly this history")
         return dist[:, self.k]
 
     def score_from_distances(self, distances: np.ndarray) -> np.ndarray:
-        """The score from the ``(n, >=k)`` neighbour distances of a shared query."""
+        """The score from the `(n, >=k)` neighbour distances of a shared query."""
         return distances[:, self.k - 1]
 
     def _score(self, X: np.ndarray) -> np.ndarray:
-        dist, _ = self.search_.query(X, k=self.k)
-        return self.score_from_distances(dist)
+        if self._query_unchecked:  # X is validated already
+            dist, _ = self.search_.query(X, self.k, check_input=False)
+        else:
+            dist, _ = self.search_.query(X, self.k)
+        return dist[:, self.k - 1]
 
 
 @hookimpl

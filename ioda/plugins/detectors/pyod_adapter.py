@@ -42,7 +42,7 @@ class PyOD(Detector):
 
     Some PyOD detectors (ECOD, COPOD) score a batch against itself together with the
     training data, so a state's score depends on the batch it comes in; they fail
-    :func:`~ioda.core.checks.check_detector` and do not suit a control loop.
+    [`check_detector`][ioda.core.checks.check_detector] and do not suit a control loop.
 
     Args:
         model: PyOD class name, e.g. ``"HBOS"``, ``"KNN"`` or ``"DeepSVDD"``.

@@ -28,11 +28,15 @@ later index, so what is trained is exactly what is searched. A contrastive loss
 (negatives push apart) cannot collapse phi to a point, which a pure "pull positives
 together" loss would.
 
-Data. :meth:`Learned.fit` takes only states (the :class:`~ioda.Metric` contract), so it
+Data. [`Learned.fit`][ioda.plugins.metrics.learned.Learned.fit] takes only states (the
+[`Metric`][ioda.core.base.Metric] contract), so it
 treats consecutive rows as one rollout; a few false positives across episode boundaries
-are the price. :meth:`Learned.fit_history` uses ``History.episode_ids`` and ``actions``.
+are the price. [`Learned.fit_history`][ioda.plugins.metrics.learned.Learned.fit_history]
+(the metric declares `fits_history`, so [`ioda.build`][ioda.core.build.build] calls it)
+uses `History.episode_ids` and `actions`.
 
-Cost. Training runs in torch; :meth:`Learned._embed` is a numpy forward pass of the
+Cost. Training runs in torch (imported only then, so registering the plugin stays
+cheap); the embedding is a numpy forward pass of the
 trained weights with D's standardisation folded into the first layer, a few
 microseconds for one state. One epoch is ``ceil(n / batch_size)`` gradient steps but at
 least ``_MIN_STEPS_PER_EPOCH``, so a small D still gets a useful number of updates while
@@ -52,18 +56,19 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-import torch
-from torch import nn
-from tqdm.auto import tqdm
 
 from ioda.core.base import Metric
 from ioda.core.files import atomic_write, read_npz
 from ioda.core.history import History
 from ioda.core.hookspecs import hookimpl
 from ioda.core.validation import IODAError, as_states, check_fitted
+
+if TYPE_CHECKING:
+    import torch
+    from torch import nn
 
 _FORMAT = "ioda.learned_metric.v1"
 _SLOPE = 0.1  # leaky ReLU: piecewise linear, so phi keeps growing (not saturating) outside D
@@ -89,11 +94,11 @@ class Learned(Metric):
         batch_size: anchors per gradient step (each brings one sampled positive).
         lr: Adam learning rate.
         action_weight: in [0, 1], share of the behavioural target when actions are given
-            to :meth:`fit`/:meth:`fit_history`; 0 ignores actions.
+            to `fit`/`fit_history`; 0 ignores actions.
         weight_decay: L2 penalty on the weights, which keeps phi smooth between the states
             of D.
         seed: seeds the initial weights and the batches; equal seeds give equal metrics.
-        weights: path of a file written by :meth:`save`; ``fit`` then loads it instead of
+        weights: path of a file written by `save`; `fit` then loads it instead of
             training (the file sets the architecture) and checks the state dimension.
         progress: show a progress bar while training.
 
@@ -106,6 +111,10 @@ class Learned(Metric):
 
     name: ClassVar[str] = "learned"
     p: ClassVar[float] = 2
+    fits_history: ClassVar[bool] = True
+    test_params: ClassVar[dict[str, Any]] = {"epochs": 3}
+    cosmetic_params: ClassVar[frozenset[str]] = frozenset({"progress"})
+    cacheable: ClassVar[bool] = True
 
     def __init__(self, hidden_dims: tuple[int, ...] = (64, 64), embed_dim: int = 16, window: int = 3,
                  epochs: int = 20, batch_size: int = 128, lr: float = 1e-3, action_weight: float = 0.5,
@@ -125,12 +134,16 @@ class Learned(Metric):
 
     # -- fitting ---------------------------------------------------------------------------
 
-    def fit(self, X, *, episode_ids=None, actions=None) -> Learned:
-        """Train phi on the states ``X`` ``(n, d)`` (or load ``weights``); returns ``self``.
+    def fit(self, X, y=None, *, episode_ids=None, actions=None) -> Learned:
+        """Train phi on the states `X` `(n, d)` (or load `weights`); returns `self`.
 
-        Without ``episode_ids`` the rows are taken as one rollout in time order. With
-        them, rows of one episode are taken in their order in ``X``. ``actions`` ``(n, a)``
-        adds the behavioural target.
+        Args:
+            X: the history's states, at least 2.
+            y: ignored; there for scikit-learn's `fit(X, y=None)` convention.
+            episode_ids: `(n,)` integers. Without them the rows are taken as one rollout
+                in time order; with them, rows of one episode are taken in their order
+                in `X`.
+            actions: `(n, a)` actions, which add the behavioural target.
         """
         X = as_states(X, name="history", min_rows=2)
         if self.weights is not None:
@@ -148,7 +161,7 @@ class Learned(Metric):
         return self
 
     def fit_history(self, history: History) -> Learned:
-        """:meth:`fit` on a :class:`~ioda.History`, using its episode ids and actions."""
+        """`fit` on a [`History`][ioda.core.history.History], using its episode ids and actions."""
         if not isinstance(history, History):
             raise IODAError(f"fit_history takes an ioda.History, got {type(history).__name__}")
         return self.fit(history.states, episode_ids=history.episode_ids, actions=history.actions)
@@ -169,6 +182,8 @@ class Learned(Metric):
             raise IODAError(f"weight_decay must be >= 0, got {self.weight_decay}")
 
     def _network(self, dim: int) -> nn.Sequential:
+        from torch import nn
+
         widths = [dim, *[int(w) for w in self.hidden_dims], int(self.embed_dim)]
         layers: list[nn.Module] = []
         for a, b in zip(widths[:-1], widths[1:], strict=True):
@@ -176,6 +191,10 @@ class Learned(Metric):
         return nn.Sequential(*layers[:-1])
 
     def _train(self, X: np.ndarray, ids: np.ndarray, actions: np.ndarray | None) -> None:
+        import torch
+        from torch import nn
+        from tqdm.auto import tqdm
+
         # Group episodes into contiguous blocks (stable: time order within an episode kept),
         # so "within `window` steps" is "within `window` rows of the same block".
         order = np.argsort(ids, kind="stable")
@@ -240,6 +259,8 @@ class Learned(Metric):
     @staticmethod
     def _action_target(A: torch.Tensor, anchor: np.ndarray, cand: np.ndarray,
                        itself: torch.Tensor) -> torch.Tensor:
+        import torch
+
         d2 = torch.cdist(A[anchor], A[cand]).pow(2)
         h = max(float(d2[~itself].median()) * _ACTION_BANDWIDTH, 1e-12)
         return torch.softmax((-d2 / h).masked_fill(itself, _EXCLUDED), dim=1)
@@ -274,7 +295,7 @@ class Learned(Metric):
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Learned:
-        """Read a metric written by :meth:`save`; never unpickles, checks every shape."""
+        """Read a metric written by `save`; never unpickles, checks every shape."""
         path = Path(path)
         data = read_npz(path, "learned metric")
         if "format" not in data or data["format"].shape != () or str(data["format"]) != _FORMAT:
@@ -337,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1,
                         help="torch threads (default 1: more only slow down updates this small)")
     args = parser.parse_args(argv)
+    import torch
+
     torch.set_num_threads(max(1, args.threads))
     try:
         history = History.load(args.history)

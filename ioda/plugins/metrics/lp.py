@@ -22,7 +22,7 @@ class _Lp(Metric):
     def __init__(self, axes: Sequence[int] | None = None):
         self.axes = axes
 
-    def fit(self, X) -> _Lp:
+    def fit(self, X, y=None) -> _Lp:
         X = as_states(X, name="history")
         self.dim_ = X.shape[1]
         if self.axes is None:

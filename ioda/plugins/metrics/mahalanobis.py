@@ -25,7 +25,7 @@ class Mahalanobis(Metric):
     def __init__(self, reg: float = 1e-3):
         self.reg = reg
 
-    def fit(self, X) -> Mahalanobis:
+    def fit(self, X, y=None) -> Mahalanobis:
         X = as_states(X, name="history", min_rows=2)
         if self.reg < 0:
             raise IODAError(f"reg must be >= 0, got {self.reg}")

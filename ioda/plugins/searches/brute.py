@@ -29,12 +29,12 @@ class BruteForce(Search):
 
     def _build(self, states: np.ndarray) -> None:
         self.states_ = states
-        self.embedded_ = self.metric_._embed(states) if self.metric_.p is not None else None
+        self.embedded_ = self.metric_.embed(states) if self.metric_.p is not None else None
 
     def _distances(self, X: np.ndarray) -> np.ndarray:
         if self.embedded_ is None:
             return self.metric_.pairwise(X, self.states_)
-        E, Q = self.embedded_, self.metric_._embed(X)
+        E, Q = self.embedded_, self._embed_queries(X)
         diff = np.abs(Q[:, None, :] - E[None, :, :])
         p = self.metric_.p
         if p == 1:

@@ -38,6 +38,7 @@ class Faiss(Search):
 
     name: ClassVar[str] = "faiss"
     supported_p: ClassVar[tuple[float, ...]] = (1, 2)
+    cacheable: ClassVar[bool] = True
 
     def __init__(self, index: str = "flat", m: int = 32, ef_construction: int = 80,
                  ef_search: int = 64, threads: int = 1, recall_queries: int = 200, seed: int = 0):
@@ -56,7 +57,7 @@ class Faiss(Search):
     def _build(self, states: np.ndarray) -> None:
         if self.index not in _INDEXES:
             raise IODAError(f"faiss index must be one of {list(_INDEXES)}, got {self.index!r}")
-        E = np.ascontiguousarray(self.metric_._embed(states), dtype=np.float32)
+        E = np.ascontiguousarray(self.metric_.embed(states), dtype=np.float32)
         kind = faiss.METRIC_L1 if self.metric_.p == 1 else faiss.METRIC_L2
         if self.index == "flat":
             index = faiss.IndexFlat(E.shape[1], kind)
@@ -84,16 +85,17 @@ class Faiss(Search):
         return float(np.mean(np.isclose(d_found[:, 0], d_true[:, 0], rtol=1e-5, atol=1e-7)))
 
     def save(self, path) -> Path:
-        """Write the fitted index to ``.npz`` (faiss's own binary format inside), whole."""
+        """Write the fitted index to `.npz` (faiss's own binary format inside), whole."""
         check_fitted(self, "index_")
         arrays = {"format": np.array(_FORMAT), "index": faiss.serialize_index(self.index_),
-                  "params": np.array(json.dumps(self.get_params())),
-                  "recall": np.array(self.recall_), "n": np.array(self.n_)}
+                  "params": np.array(json.dumps(self.get_params(deep=False))),
+                  "recall": np.array(self.recall_), "n": np.array(self.n_),
+                  "dim": np.array(self.dim_)}
         return atomic_write(path, lambda f: np.savez(f, **arrays))
 
     @classmethod
     def load(cls, path, metric: Metric) -> Faiss:
-        """Read an index written by :meth:`save`, to serve the already fitted ``metric``."""
+        """Read an index written by `save`, to serve the already fitted `metric`."""
         data = read_npz(path, "faiss index")
         if str(data.get("format")) != _FORMAT or "index" not in data:
             raise IODAError(f"{Path(path).name} is not an ioda faiss index file ({_FORMAT})")
@@ -102,9 +104,10 @@ class Faiss(Search):
             search.index_ = faiss.deserialize_index(data["index"])
         except RuntimeError as exc:
             raise IODAError(f"{Path(path).name} holds a corrupt faiss index: {exc}") from exc
-        search.metric_, search.dim_, search.n_ = metric, metric.dim_, int(data["n"])
+        dim = int(data["dim"]) if "dim" in data else metric.dim_  # older files: no "dim"
+        search._attach(metric, int(data["n"]), dim)
         search.recall_ = float(data["recall"])
-        width = metric._embed(np.zeros((1, metric.dim_))).shape[1]
+        width = metric.embed(np.zeros((1, dim))).shape[1]
         if search.index_.ntotal != search.n_ or search.index_.d != width:
             raise IODAError(
                 f"{Path(path).name} indexes {search.index_.d}-dimensional points, but the metric "
@@ -113,7 +116,7 @@ class Faiss(Search):
         return search
 
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        Q = np.ascontiguousarray(self.metric_._embed(X), dtype=np.float32)
+        Q = np.ascontiguousarray(self._embed_queries(X), dtype=np.float32)
         n = len(Q)
         faiss.omp_set_num_threads(1 if n == 1 else max(1, self.threads))
         # What ``index.search`` does, minus its Python-side checks (the input is validated

@@ -28,11 +28,11 @@ class KDTree(Search):
         self.leafsize = leafsize
 
     def _build(self, states: np.ndarray) -> None:
-        self.tree_ = cKDTree(self.metric_._embed(states), leafsize=self.leafsize,
+        self.tree_ = cKDTree(self.metric_.embed(states), leafsize=self.leafsize,
                              balanced_tree=False, compact_nodes=False)
 
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        dist, idx = self.tree_.query(self.metric_._embed(X), k=k, p=self.metric_.p)
+        dist, idx = self.tree_.query(self._embed_queries(X), k=k, p=self.metric_.p)
         # reshape gives views; cKDTree's indices are already intp (int64 here): no copy.
         return dist.reshape(len(X), k), idx.reshape(len(X), k).astype(np.int64, copy=False)
 

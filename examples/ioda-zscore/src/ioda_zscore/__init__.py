@@ -15,6 +15,11 @@ class ZScore(ioda.Detector):
     is as unfamiliar as its most unusual coordinate. Cheap and easy to read, but blind to
     states whose every coordinate is common while their combination is not.
 
+    It fills in the base class's template, `_fit` and `_score` on validated input, and
+    the base class validates, calibrates `threshold_` and provides `fit`, `score` and
+    `predict`. Overriding the public `fit` (returning `self`, setting `threshold_`) and
+    `score` instead, as scikit-learn and PyOD users do, works just as well.
+
     Args:
         min_std: floor on each axis's standard deviation, so an axis that is constant
             in D (a fixed goal, say) does not divide by zero.
