@@ -69,8 +69,6 @@ plugins:
         python:
           paths: ["."]
           options:
-            extensions:
-              - docs/scripts/griffe_rst_roles.py:RstRoles
             docstring_style: google
             docstring_options:
               # State arguments are array-likes left unannotated on purpose (a (d,)

@@ -644,8 +644,9 @@ def parametrize_with_checks(plugins: Iterable, *, sklearn: bool = False, **optio
         >>> from ioda.plugins.detectors.iforest import IForest
         >>> from ioda.plugins.metrics.lp import L1
         >>> mark = parametrize_with_checks([IForest, L1(axes=[0, 1])])
-        >>> [p.id for p in mark.args[1]][:2]
-        ['IForest-check_name', 'IForest-check_clone']
+        >>> ids = [p.id for p in mark.args[1]]
+        >>> ids[0], ids[1]
+        ('IForest-check_name', 'IForest-check_clone')
     """
     import pytest
 
