@@ -42,7 +42,7 @@ microseconds for one state. One epoch is ``ceil(n / batch_size)`` gradient steps
 least ``_MIN_STEPS_PER_EPOCH``, so a small D still gets a useful number of updates while
 a large one is not over-trained per epoch.
 
-Train from the command line (with a progress bar)::
+Train from the command line (with a progress bar):
 
     python -m ioda.plugins.metrics.learned --history D.npz --out phi.npz --epochs 20
 
