@@ -45,3 +45,6 @@ grep -q '"detector": "zscore"' "$TMP/run/summary.json" \
     || { echo "summary.json does not record detector=zscore" >&2; exit 1; }
 
 step "example check passed"
+
+# The task example, in the same venv: examples/check_reacher.sh
+IODA_VENV="$TMP/venv" bash "$REPO/examples/check_reacher.sh"

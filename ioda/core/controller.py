@@ -70,21 +70,24 @@ class Controller:
     def act(self, obs, user_action) -> tuple[np.ndarray, dict[str, Any]]:
         """The full action for the real observation ``obs`` and the user's command.
 
-        Returns the action and an info dict: ``ood`` (bool), ``policy_obs`` (what the
-        policy saw), ``distance`` from the real state to it (0 when it is the real state),
-        ``index`` of the imagined state in D (-1 when none), ``stopped``, and
+        Returns the action and an info dict: ``ood`` (bool), ``score`` (the detector's
+        score of the real state; None without a detector, so that two infos compare
+        equal), ``policy_obs`` (what the policy saw), ``distance`` from the real state to
+        it (0 when it is the real state), ``index`` of the imagined state in D (-1 when none), ``stopped``, and
         ``ioda_seconds`` (time the IODA step took).
         """
         obs = np.asarray(obs)
         if obs.ndim != 1:
             raise IODAError(f"the controller acts on one observation of shape (d,), got shape "
                             f"{obs.shape}; step a batch one row at a time")
-        info: dict[str, Any] = {"ood": False, "policy_obs": obs, "distance": 0.0,
-                                "index": -1, "stopped": False, "ioda_seconds": 0.0}
+        info: dict[str, Any] = {"ood": False, "score": None, "policy_obs": obs,
+                                "distance": 0.0, "index": -1, "stopped": False,
+                                "ioda_seconds": 0.0}
         if self.condition == "ioda":
             t0 = time.perf_counter()
             imagined, ood, extra = self.ioda.imagine(obs)
             info["ioda_seconds"] = time.perf_counter() - t0
+            info["score"] = float(extra["score"][0])
             if ood[0]:
                 # A float observation keeps its dtype; an integer one would round the
                 # imagined state, so the policy gets it as float64.

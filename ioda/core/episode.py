@@ -5,7 +5,7 @@ obs = env.reset()
 repeat:
     u = user.act(obs, info)                 # the user's axes
     obs', info = env.step(u)                # PartitionedControl: controller fills the robot's axes
-    record ood, stop, imagined state, timing, d(W(s), s')
+    record ood, the detector's score, stop, imagined state, timing, d(W(s), s')
     until the task's success, the env's end, an env error or the step budget
 ```
 """
@@ -53,6 +53,8 @@ class Episode:
         actions: ``(T, a)`` the full actions sent to the env (after clipping).
         rewards: ``(T,)``.
         ood: ``(T,)`` whether IODA flagged the state.
+        detector_score: ``(T,)`` the detector's score of the real state (NaN without a
+            detector).
         stopped: ``(T,)`` whether STOP held the robot's axes.
         index: ``(T,)`` row of D the policy saw instead (-1 when none).
         distance: ``(T,)`` distance to that row (0 when none).
@@ -69,6 +71,7 @@ class Episode:
     actions: np.ndarray
     rewards: np.ndarray
     ood: np.ndarray
+    detector_score: np.ndarray
     stopped: np.ndarray
     index: np.ndarray
     distance: np.ndarray
@@ -89,7 +92,7 @@ class Episode:
         return self.end == "success"
 
     def summary(self) -> dict[str, Any]:
-        """The per-episode columns every task reports, and the ``ood`` flags."""
+        """The per-episode columns every task reports, and the ``ood`` flags and ``detector_score``."""
         steps = self.steps
         return {
             "steps": steps,
@@ -101,6 +104,7 @@ class Episode:
                                       else float("nan")),
             "end": self.end,
             "ood": self.ood.copy(),
+            "detector_score": self.detector_score.copy(),
         }
 
 
@@ -131,7 +135,8 @@ def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: in
     obs, info = env.reset(seed=seed, options=options)
     user.reset()
     observations, infos = [np.asarray(obs).copy()], [info]
-    users, actions, rewards, ood, stopped, index, distance, seconds, deviation = ([] for _ in range(9))
+    users, actions, rewards, ood, score, stopped, index, distance, seconds, deviation = (
+        [] for _ in range(10))
     end, error = "max_steps", ""
     for _ in range(max_steps):
         u = np.asarray(user.act(obs, info), dtype=np.float64).reshape(-1)
@@ -144,6 +149,7 @@ def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: in
         actions.append(env.last_action)
         rewards.append(float(reward))
         ood.append(step["ood"])
+        score.append(np.nan if step["score"] is None else step["score"])
         stopped.append(step["stopped"])
         index.append(step["index"])
         distance.append(step["distance"])
@@ -166,6 +172,7 @@ def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: in
         actions=np.array(actions, dtype=np.float64).reshape(-1, env.controller.partition.action_dim),
         rewards=np.array(rewards, dtype=np.float64),
         ood=np.array(ood, dtype=bool),
+        detector_score=np.array(score, dtype=np.float64),
         stopped=np.array(stopped, dtype=bool),
         index=np.array(index, dtype=np.int64),
         distance=np.array(distance, dtype=np.float64),
