@@ -73,8 +73,8 @@ class Controller:
         Returns the action and an info dict: ``ood`` (bool), ``score`` (the detector's
         score of the real state; None without a detector, so that two infos compare
         equal), ``policy_obs`` (what the policy saw), ``distance`` from the real state to
-        it (0 when it is the real state), ``index`` of the imagined state in D (-1 when none), ``stopped``, and
-        ``ioda_seconds`` (time the IODA step took).
+        it (0 when it is the real state), ``index`` of the imagined state in D (-1 when
+        none), ``stopped``, and ``ioda_seconds`` (time the IODA step took).
         """
         obs = np.asarray(obs)
         if obs.ndim != 1:
