@@ -1,8 +1,9 @@
 """``PourEnv``: carry a cup of beads along a flower bed (the paper's flower-watering study).
 
-The robot (a Cartesian stand-in for the paper's Kinova Gen3, see [`ioda.tasks.pour.model`][ioda.tasks.pour.model])
-carries a cup from a start to a goal position. In the study, the RL policy drives the cup's
-x, y, z while a user drives the wrist roll to pour beads into five bins on scales.
+The robot (a Cartesian stand-in for the paper's Kinova Gen3, see
+[`ioda.tasks.pour.model`][ioda.tasks.pour.model]) carries a cup from a start to a goal
+position. In the study, the RL policy drives the cup's x, y, z while a user drives the
+wrist roll to pour beads into five bins on scales.
 
 Control: one step lasts 0.05 s (25 physics substeps of 2 ms). The action in ``[-1, 1]^4`` is
 ``(vx, vy, vz, roll rate)``, scaled to 0.5 m/s per axis and 1.5 rad/s. It is integrated into
