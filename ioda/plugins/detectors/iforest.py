@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from sklearn.ensemble import IsolationForest
 
 from ioda.core.base import Detector
 from ioda.core.hookspecs import hookimpl
@@ -31,6 +30,8 @@ class IForest(Detector):
         self.seed = seed
 
     def _fit(self, X: np.ndarray) -> None:
+        from sklearn.ensemble import IsolationForest  # here: registering stays cheap
+
         self.forest_ = IsolationForest(
             n_estimators=self.n_estimators, max_samples=min(self.max_samples, len(X)),
             random_state=self.seed,
