@@ -1,6 +1,9 @@
 """Fitted artefacts are built once and reused from a cache keyed by what determines them."""
 
+import logging
+
 import numpy as np
+import pytest
 
 import ioda
 from ioda.core.cache import ArtefactCache
@@ -35,18 +38,46 @@ def test_other_parameters_or_history_miss_the_cache(tmp_path):
     assert len(list((tmp_path / "detector").glob("*.npz"))) == 3
 
 
-def test_a_corrupt_cached_index_is_refused(tmp_path):
+@pytest.mark.parametrize(("kind", "parts"), [
+    ("search", ("iforest", "l2", "faiss", {})),
+    ("detector", ("deep_svdd", "l1", "kdtree", {"epochs": 1})),
+    ("metric", ("knn", "learned", "kdtree", {})),
+])
+@pytest.mark.parametrize("damage", ["truncate", "garbage"])
+def test_a_damaged_cache_entry_is_evicted_and_refitted_with_a_warning(tmp_path, caplog, kind, parts,
+                                                                      damage):
+    """Every later job used to fail on one truncated entry; now the first to meet it refits it."""
+    history = trajectories(300, 2, seed=0)
+    cache = ArtefactCache(tmp_path)
+    detector, metric, search, params = parts
+    options = {"detector_params": params, "metric_params": {"epochs": 1} if metric == "learned" else None}
+    fresh = ioda.build(history, detector, metric, search, cache=cache, **options)
+    (entry,) = (tmp_path / kind).glob("*.npz")
+    whole = entry.read_bytes()
+    entry.write_bytes(whole[:200] if damage == "truncate" else b"\x00garbage" * 50)
+    with caplog.at_level(logging.WARNING, logger="ioda.cache"):
+        again = ioda.build(history, detector, metric, search, cache=cache, **options)
+    assert kind not in again.cache_hits
+    assert f"cache entry {entry} refused, refitting it" in caplog.text
+    assert entry.stat().st_size > 200  # rewritten whole
+    third = ioda.build(history, detector, metric, search, cache=cache, **options)
+    assert kind in third.cache_hits
+    far = far_states(history, 5)
+    np.testing.assert_array_equal(fresh.imagine(far)[2]["index"], third.imagine(far)[2]["index"])
+
+
+def test_an_index_entry_of_an_older_format_is_refitted(tmp_path, caplog):
     history = trajectories(300, 2, seed=0)
     cache = ArtefactCache(tmp_path)
     ioda.build(history, "iforest", "l2", "faiss", cache=cache)
     (entry,) = (tmp_path / "search").glob("*.npz")
-    entry.write_bytes(entry.read_bytes()[:200])
-    try:
-        ioda.build(history, "iforest", "l2", "faiss", cache=cache)
-    except ioda.IODAError as exc:
-        assert "not a readable faiss index file" in str(exc)
-    else:
-        raise AssertionError("a truncated cache entry must be refused")
+    with np.load(entry) as data:
+        arrays = dict(data)
+    arrays["format"] = np.array("ioda.faiss.v1")
+    np.savez(entry, **arrays)
+    with caplog.at_level(logging.WARNING, logger="ioda.cache"):
+        step = ioda.build(history, "iforest", "l2", "faiss", cache=cache)
+    assert step.cache_hits == [] and "ioda.faiss.v2" in caplog.text
 
 
 def test_a_cached_index_over_an_embedding_of_another_width_loads(tmp_path):
@@ -67,6 +98,15 @@ def test_a_progress_bar_does_not_force_a_refit(tmp_path):
     again = ioda.build(history, "deep_svdd", "l1", "kdtree", cache=cache,
                        detector_params={"epochs": 2, "progress": True})
     assert again.provenance["cache_hits"] == ["detector"]
+
+
+def test_a_progress_bar_does_not_force_the_learned_metric_to_retrain(tmp_path):
+    history = trajectories(300, 2, seed=0)
+    cache = ArtefactCache(tmp_path)
+    ioda.build(history, "knn", "learned", "kdtree", metric_params={"epochs": 1}, cache=cache)
+    again = ioda.build(history, "knn", "learned", "kdtree", cache=cache,
+                       metric_params={"epochs": 1, "progress": True})
+    assert again.provenance["cache_hits"] == ["metric"]
 
 
 def test_only_plugins_that_declare_cacheable_are_cached(tmp_path):

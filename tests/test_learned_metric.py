@@ -152,7 +152,7 @@ def test_bad_input_is_refused():
         Learned(epochs=1).fit(X, episode_ids=np.arange(len(X)))
     with pytest.raises(ioda.IODAError, match="window must be an integer >= 1, got 0"):
         Learned(window=0).fit(X)
-    with pytest.raises(ioda.IODAError, match="action_weight must be in"):
+    with pytest.raises(ioda.IODAError, match=r"action_weight must be a finite number in \[0, 1\]"):
         Learned(action_weight=2.0).fit(X)
     with pytest.raises(ioda.IODAError, match="actions must have 100 rows"):
         Learned(epochs=1).fit(X, actions=np.zeros((99, 1)))

@@ -209,5 +209,5 @@ def test_l1_over_chosen_axes_ignores_the_others(history):
 
 @pytest.mark.parametrize("axes", [[4], [0, 0], []])
 def test_bad_metric_axes_are_refused(history, axes):
-    with pytest.raises(ioda.IODAError, match=r"axes must be distinct state axes in 0..3"):
+    with pytest.raises(ioda.IODAError, match=r"axes must be a list of .*distinct integers in \[0, 3\]"):
         ioda.create("metric", "l1", axes=axes).fit(history.states)

@@ -15,7 +15,7 @@ a batch of one.
 | -------- | ------------------------------------------------------------ | --------------- |
 | detector | `fit(X)` (sets `threshold_`), `score(X)`                     | `shares_search` |
 | metric   | `fit(X)`; `embed(X)` if `p` is set, else `pairwise(X, Y)`    | `p`, `fits_history` |
-| search   | `fit(states, metric)`, `query(X, k)`                         | `supported_p`, `exact` |
+| search | `fit(states, metric)`, `query(X, k)`; `tracker()` if `tracks` | `supported_p`, `exact`, `tracks` |
 
 `predict`, `decision_function` and `distance` come from the base classes, built on
 those.
@@ -35,7 +35,8 @@ template's own. A plugin that overrides a public method is called with the plain
 signature.
 
 **Optional abilities are declared**, as class attributes the contract names, never
-discovered: `Detector.shares_search`, `Metric.fits_history`, `Component.cacheable`.
+discovered: `Detector.shares_search`, `Metric.fits_history`, `Search.tracks`,
+`Component.cacheable`.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ from typing import Any, ClassVar
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from ioda.core.validation import IODAError, as_states, check_fitted
+from ioda.core.validation import IODAError, as_states, check_fitted, check_fitted_finite, check_float
 
 
 class Component(BaseEstimator):
@@ -145,7 +146,8 @@ class Metric(Component):
 
     def distance(self, X, Y) -> np.ndarray:
         """Row-wise distances `(n,)` between `X[i]` and `Y[i]`."""
-        X, Y = as_states(X, name="X"), as_states(Y, X.shape[1], name="Y")
+        X = as_states(X, name="X")
+        Y = as_states(Y, X.shape[1], name="Y")
         if len(X) != len(Y):
             raise IODAError(f"X and Y must have the same number of rows, got {len(X)} and {len(Y)}")
         if self.p is None:
@@ -167,10 +169,15 @@ class Search(Component):
         supported_p: the norms the search can index natively in the metric's embedding
             (None: any metric, through `metric.pairwise`).
         exact: whether `query` returns the true nearest neighbours.
+        tracks: the search implements `tracker()`, a [`Tracker`][ioda.core.base.Tracker]
+            that answers queries made in control-loop order faster by keeping state
+            between them; the [`IODA`][ioda.core.step.IODA] step then uses one for
+            single states.
     """
 
     supported_p: ClassVar[tuple[float, ...] | None] = (1, 2)
     exact: ClassVar[bool] = True
+    tracks: ClassVar[bool] = False
 
     @classmethod
     def serves(cls, metric: Metric) -> bool:
@@ -226,6 +233,28 @@ class Search(Component):
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError(f"search {self.name!r} must implement query or _query")
 
+    def tracker(self) -> Tracker:
+        """A new [`Tracker`][ioda.core.base.Tracker] over this fitted search; only where `tracks`."""
+        raise IODAError(f"search {self.name!r} does not track queries (tracks is False)")
+
+
+class Tracker:
+    """Answers one fitted search's queries in control-loop order, keeping state between them.
+
+    Successive control states are close, so what one query found can speed up the
+    next (seed it, bound it). A tracker's answers are those of `search.query(X, k)`,
+    whatever it remembers; it only gets them faster. A search that declares
+    `tracks` returns one from `tracker()`; the [`IODA`][ioda.core.step.IODA] step
+    keeps one and calls `reset()` at the start of an episode.
+    """
+
+    def reset(self) -> None:
+        """Forget what earlier queries found (the next state may be anywhere)."""
+
+    def query(self, X: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """`(distances, indices)`, each `(n, k)`, for states `X` already validated."""
+        raise NotImplementedError(f"{type(self).__name__} must implement query")
+
 
 class Detector(Component):
     """An out-of-distribution detector fitted on the history D.
@@ -268,15 +297,20 @@ class Detector(Component):
     def _check_history(self, X) -> np.ndarray:
         """Validate the history and `quantile`; sets `dim_`. For templates' `fit` paths."""
         X = as_states(X, name="history", min_rows=2)
-        if not 0.0 < self.quantile <= 1.0:
-            raise IODAError(f"quantile must be in (0, 1], got {self.quantile}")
+        check_float("quantile", self.quantile, low=0, high=1, low_open=True, owner=self)
         self.dim_ = X.shape[1]
         return X
 
     def _calibrate(self, X: np.ndarray) -> Detector:
         """Set `decision_scores_` and `threshold_` from the scores of the history."""
-        self.decision_scores_ = np.asarray(self._training_scores(X), dtype=np.float64)
-        self.threshold_ = float(np.quantile(self.decision_scores_, self.quantile))
+        scores = np.asarray(self._training_scores(X), dtype=np.float64)
+        # A NaN threshold flags nothing and an infinite one everything or nothing: refuse
+        # both, naming how many states of D the detector could not score.
+        check_fitted_finite("the scores of the history", scores, owner=self,
+                            cause="the detector cannot score these states (too large for "
+                            "its arithmetic?); rescale the states")
+        self.decision_scores_ = scores
+        self.threshold_ = float(np.quantile(scores, self.quantile))
         return self
 
     def _fit(self, X: np.ndarray) -> None:
@@ -311,8 +345,9 @@ class Detector(Component):
         return self.score(X)
 
     def predict(self, X) -> np.ndarray:
-        """`(n,)` bool: True where a state is out of distribution (`score > threshold_`)."""
-        return self.score(X) > self.threshold_
+        """`(n,)` bool: True where a state is out of distribution (`score > threshold_`, or
+        a NaN score: a state the detector cannot score is not familiar)."""
+        return ~(self.score(X) <= self.threshold_)
 
     def fit_with_search(self, X, search: Search) -> Detector:
         """Fit on `X` through an already fitted `search` over `X`; only where `shares_search`."""

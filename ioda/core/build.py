@@ -28,6 +28,7 @@ def build(
     search_params: dict[str, Any] | None = None,
     on_incompatible: Literal["fallback", "error"] = "fallback",
     cache: ArtefactCache | None = None,
+    track: bool = True,
 ) -> IODA:
     """Fit a detector, a metric and a search, chosen by name, on `history`.
 
@@ -48,6 +49,9 @@ def build(
     With a `cache`, fitted artefacts of plugins that declare `cacheable` (Deep SVDD,
     the learned metric, faiss indexes) are loaded when an earlier job fitted them on the
     same history with the same parameters; `provenance["cache_hits"]` lists which were.
+
+    `track` is passed to [`IODA`][ioda.core.step.IODA]: False opts out of the search's
+    tracker (which only speeds up states given step after step).
 
     Example:
         >>> import ioda, numpy as np
@@ -93,4 +97,5 @@ def build(
         detector_obj, _ = fitted("detector", detector_obj, lambda: detector_obj.fit(history.states),
                                  lambda p: type(detector_obj).load(p))
     return IODA(detector_obj, search_obj, history, metric=metric_obj,
-                detector_shares_search=shares, search_fallback=fallback, cache_hits=hits)
+                detector_shares_search=shares, search_fallback=fallback, cache_hits=hits,
+                track=track)

@@ -20,6 +20,7 @@ import numpy as np
 
 from ioda.core.base import Component
 from ioda.core.history import History
+from ioda.core.validation import IODAError
 
 log = logging.getLogger("ioda.cache")
 CACHE_VERSION = 1
@@ -71,14 +72,23 @@ class ArtefactCache:
                    load: Callable[[Path], Any]) -> tuple[Any, bool]:
         """The cached artefact for `key`, or `fit()` saved under it; and whether it was a hit.
 
-        Objects of a class that does not declare `cacheable` are fitted every time.
+        Objects of a class that does not declare `cacheable` are fitted every time. An
+        entry that `load` refuses (truncated, corrupt, of an older format, built for
+        another metric: an [`IODAError`][ioda.core.validation.IODAError]) is removed with
+        a warning and fitted again, so one bad file does not fail every later job.
         """
         if not type(obj).cacheable:
             return fit(), False
         path = self.path(kind, obj.name, key)
         if path.exists():
-            log.info("cache hit: %s %s (%s)", kind, obj.name, path.name)
-            return load(path), True
+            try:
+                loaded = load(path)
+            except IODAError as exc:
+                log.warning("cache entry %s refused, refitting it: %s", path, exc)
+                path.unlink(missing_ok=True)
+            else:
+                log.info("cache hit: %s %s (%s)", kind, obj.name, path.name)
+                return loaded, True
         fitted = fit()
         fitted.save(path)
         log.info("cache write: %s %s (%s)", kind, obj.name, path.name)

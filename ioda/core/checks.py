@@ -43,7 +43,7 @@ import numpy as np
 from ioda.core.base import Component, Detector, Metric, Search
 from ioda.core.history import History
 from ioda.core.plugins import create, get_plugin, registry
-from ioda.core.synthetic import far_states, trajectories
+from ioda.core.synthetic import far_states, outward_walks, trajectories
 from ioda.core.validation import IODAError, NotFittedError
 
 Check = tuple[str, Callable[[], None]]
@@ -185,6 +185,15 @@ def detector_checks(detector, *, params: dict | None = None, dim: int = 4,
         if single.shape != (1,) or not np.isclose(single[0], scores()[0], rtol=1e-6, atol=1e-9):
             raise AssertionError("a single (d,) state must score like the first row of a batch")
 
+    def check_scores_one_state_at_a_time():
+        # A control step scores one state: a score that depends on the batch (PyOD's ECOD)
+        # is not the score the step sees.
+        det = fitted()
+        Q = np.concatenate([X[::75] + 0.01, far[:4]])
+        alone = np.array([np.asarray(det.score(q)).reshape(-1)[0] for q in Q])
+        if not np.allclose(np.asarray(det.score(Q)), alone, rtol=1e-6, atol=1e-9):
+            raise AssertionError("each state must score alone as it scores in a batch")
+
     def check_far_states_score_higher():
         s, far_scores = scores(), np.asarray(fitted().score(far))
         if not np.median(far_scores) > np.quantile(s, 0.9):
@@ -233,7 +242,8 @@ def detector_checks(detector, *, params: dict | None = None, dim: int = 4,
 
     checks = [check_name, check_clone, check_unfitted_score_raises, check_fit_returns_self,
               check_threshold, check_score_shape, check_predict, check_decision_function,
-              check_single_state, check_far_states_score_higher, check_far_states_flagged,
+              check_single_state, check_scores_one_state_at_a_time, check_far_states_score_higher,
+              check_far_states_flagged,
               check_fit_idempotent, check_nan_refused, check_wrong_dimension_refused,
               check_one_row_history_refused]
     if cls.shares_search:
@@ -361,8 +371,11 @@ def search_checks(search, *, params: dict | None = None, metrics: list[str] | No
     For each registered metric (or each of `metrics`), built with its `test_params`,
     that the search declares it can serve,
     the nearest distances of an exact search must equal brute force's and an
-    approximate one must reach `min_recall` at k=1; outputs are `(n, k)`, sorted
-    nearest first, with valid indices whose recomputed distances match. Fitting on a
+    approximate one must reach `min_recall` at k=1, on states next to D, far from it,
+    and one at a time along walks out of D (the states an OOD step projects); outputs
+    are `(n, k)`, sorted nearest first, with valid indices whose recomputed distances
+    match. A search that declares `tracks` must give, through its tracker, the answers
+    of `query` along those walks (after `reset`, with k changing, and for a batch). Fitting on a
     metric it does not serve, a NaN query and a k larger than the history raise
     `IODAError`.
 
@@ -383,6 +396,7 @@ def search_checks(search, *, params: dict | None = None, metrics: list[str] | No
     rng = np.random.default_rng(seed)
     Q = history.states[rng.choice(len(history), 100)] + rng.normal(scale=0.05, size=(100, dim))
     Q = np.concatenate([Q, far_states(history, 20, seed=seed)])
+    walks = outward_walks(history, 4, 25, seed=seed)  # control-loop order, next to D to far
 
     @functools.cache
     def metrics_by_serving() -> tuple[dict[str, Metric], dict[str, Metric]]:
@@ -454,6 +468,36 @@ def search_checks(search, *, params: dict | None = None, metrics: list[str] | No
                 if recall < min_recall:
                     raise AssertionError(f"[{name}] recall@1 {recall:.3f} < {min_recall}")
 
+    def check_walks_match_brute_force():
+        # One state at a time along walks out of D: the far states an OOD step projects.
+        for name, metric, s, _, _ in each_served():
+            flat = walks.reshape(-1, dim)
+            truth = create("search", "brute").fit(history.states, metric).query(flat, k=1)[0][:, 0]
+            got = np.array([s.query(q, k=1)[0][0, 0] for q in flat])
+            hit = np.isclose(got, truth, rtol=1e-4, atol=1e-6)
+            if s.exact and not hit.all():
+                raise AssertionError(f"[{name}] exact search differs from brute force on walks "
+                                     f"out of D by {np.abs(got - truth).max()}")
+            if not s.exact and hit.mean() < min_recall:
+                raise AssertionError(f"[{name}] recall@1 on walks out of D {hit.mean():.3f} "
+                                     f"< {min_recall}")
+
+    def check_tracker_matches_query():
+        for name, _, s, _, _ in each_served():
+            tracker = s.tracker()
+            for walk in walks:
+                tracker.reset()
+                for step, q in enumerate(walk):
+                    k = 1 + step % 3
+                    got, want = tracker.query(q[None], k), s.query(q[None], k)
+                    if not (np.array_equal(got[1], want[1]) and np.allclose(got[0], want[0],
+                                                                            rtol=1e-12, atol=0)):
+                        raise AssertionError(f"[{name}] the tracker's answer at step {step} of a "
+                                             "walk differs from query's")
+            got, want = tracker.query(Q, 2), s.query(Q, 2)
+            if not (np.array_equal(got[1], want[1]) and np.allclose(got[0], want[0])):
+                raise AssertionError(f"[{name}] the tracker's answer to a batch differs from query's")
+
     def check_single_query():
         for name, _, s, dist, _ in each_served():
             single = s.query(Q[0], k=1)
@@ -471,10 +515,13 @@ def search_checks(search, *, params: dict | None = None, metrics: list[str] | No
             _expect_error(IODAError, lambda s=s: s.query(Q[:1], k=len(history) + 1),
                           f"[{name}] k larger than the history must raise IODAError")
 
-    for fn in (check_name, check_clone, check_serves_some_metric, check_refuses_unserved_metrics,
-               check_fit_returns_self, check_query_shapes_and_order, check_distances_match_metric,
-               check_matches_brute_force, check_single_query, check_nan_query_refused,
-               check_k_too_large_refused):
+    checks = [check_name, check_clone, check_serves_some_metric, check_refuses_unserved_metrics,
+              check_fit_returns_self, check_query_shapes_and_order, check_distances_match_metric,
+              check_matches_brute_force, check_walks_match_brute_force, check_single_query,
+              check_nan_query_refused, check_k_too_large_refused]
+    if cls.tracks:
+        checks.append(check_tracker_matches_query)
+    for fn in checks:
         yield _named(fn.__name__, fn)
 
 

@@ -23,6 +23,7 @@ DEFAULT_PLUGINS = (
     "ioda.plugins.searches.brute",
     "ioda.plugins.searches.kdtree",
     "ioda.plugins.searches.faiss_search",
+    "ioda.plugins.searches.hull_tree",
     "ioda.tasks.nav2d",
     "ioda.tasks.pour",
 )

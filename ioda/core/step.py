@@ -49,6 +49,11 @@ class IODA:
             the metric and another one was fitted instead; None otherwise.
         cache_hits: the kinds (`"detector"`, `"metric"`, `"search"`) that were loaded
             from an artefact cache instead of fitted.
+        track: for a search that declares `tracks`, keep its
+            [`Tracker`][ioda.core.base.Tracker] between calls: single states given step
+            after step, as a control loop gives them, are then projected faster, with
+            the same answers. Call [`reset`][ioda.core.step.IODA.reset] when an episode
+            starts. False opts out.
 
     Raises:
         IODAError: naming the part, when a part is not fitted, cannot handle states of
@@ -67,7 +72,8 @@ class IODA:
 
     def __init__(self, detector: Detector, search: Search, history: History, *,
                  metric: Metric | None = None, detector_shares_search: bool = False,
-                 search_fallback: str | None = None, cache_hits: Sequence[str] = ()):
+                 search_fallback: str | None = None, cache_hits: Sequence[str] = (),
+                 track: bool = True):
         self.history = check_history(history)
         probe = history.states[-1:]
         for role, part, attribute in (("detector", detector, "threshold_"),
@@ -102,6 +108,17 @@ class IODA:
         self._score_unchecked = takes_check_input(detector.score)
         self._query_unchecked = takes_check_input(search.query)
         self._k = int(detector.k) if self.detector_shares_search else 1
+        self._tracker = search.tracker() if track and type(search).tracks else None
+
+    @property
+    def tracking(self) -> bool:
+        """Whether single states are projected through the search's tracker."""
+        return self._tracker is not None
+
+    def reset(self) -> None:
+        """Start an episode: forget the states of the last one (they only sped it up)."""
+        if self._tracker is not None:
+            self._tracker.reset()
 
     @property
     def dim(self) -> int:
@@ -154,7 +171,8 @@ class IODA:
             score = self.detector.score(X, check_input=False)
         else:
             score = self.detector.score(X)
-        ood = score > self.detector.threshold_
+        # Not "score > threshold": a state the detector cannot score (NaN) is unfamiliar.
+        ood = ~(score <= self.detector.threshold_)
         n_ood = np.count_nonzero(ood)
         distance, index = _unprojected(len(X))
         if n_ood == 0:
@@ -165,6 +183,11 @@ class IODA:
         else:
             dist, idx = self._query(X if n_ood == len(X) else X[ood], 1)
             distance[ood], index[ood] = dist[:, 0], idx[:, 0]
+        if np.isinf(distance).any():  # NaN marks the rows left alone; inf, an overflow
+            row = int(np.flatnonzero(np.isinf(distance))[0])
+            raise IODAError(f"state {row} is too far from the history to project: its distance "
+                            f"to D overflows float64 under the {_label(self.search)} search, so "
+                            f"no state of D can be told nearest (state: {X[row].tolist()})")
         if n_ood == len(X):
             out = self.history.states[index]
         else:
@@ -174,7 +197,9 @@ class IODA:
 
 
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """`search.query` on validated states."""
+        """`search.query` on validated states (through the tracker for a single state)."""
+        if self._tracker is not None and len(X) == 1:
+            return self._tracker.query(X, k)
         if self._query_unchecked:
             return self.search.query(X, k, check_input=False)
         return self.search.query(X, k)

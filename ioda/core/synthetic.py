@@ -42,3 +42,26 @@ def far_states(history: History, n: int, *, scale: float = 3.0, seed: int = 0) -
     span = np.maximum(hi - lo, 1e-6)
     direction = rng.choice([-1.0, 1.0], size=(n, history.dim))
     return (lo + hi) / 2 + direction * span * scale * rng.uniform(1.0, 1.5, size=(n, history.dim))
+
+
+def outward_walks(history: History, n_walks: int, steps: int, *, reach: float = 3.0,
+                  seed: int = 0) -> np.ndarray:
+    """States in control-loop order: walks from states of D outward, `(n_walks, steps, d)`.
+
+    Each walk starts at a random state of D and moves in equal steps along a direction
+    away from D's mean (with noise), until it is `reach` spans of D's bounding box out:
+    the first states are next to D, the last far outside it, each close to the one
+    before, as a state drifting out of the familiar region is.
+
+    Example:
+        >>> outward_walks(trajectories(500, 3), 2, 10).shape
+        (2, 10, 3)
+    """
+    rng = np.random.default_rng(seed)
+    states = history.states
+    span = np.maximum(states.max(0) - states.min(0), 1e-6)
+    start = states[rng.integers(0, len(states), n_walks)]
+    direction = (start - states.mean(0)) / span + rng.normal(scale=0.5, size=start.shape)
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True) + 1e-12
+    t = np.linspace(0.0, reach, steps)[None, :, None]
+    return start[:, None, :] + t * (direction * span)[:, None, :]

@@ -1,8 +1,12 @@
-"""Input checks shared by every component: states are finite float arrays of a known width."""
+"""Input checks shared by every component: states are finite float arrays of a known width,
+and plugin parameters have the type and range they declare, checked before any native call.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 from scipy.sparse import issparse
@@ -37,7 +41,10 @@ def as_states(X, dim: int | None = None, *, name: str = "states", min_rows: int 
         raise IODAError(f"{name} must be a dense array: sparse input is not supported, "
                         f"got {type(X).__name__}")
     arr = np.asarray(X)
-    if arr.dtype.kind not in "fiub":
+    if arr.dtype.kind == "b":
+        raise IODAError(f"{name} must be numbers, got booleans (dtype bool); convert them "
+                        "explicitly (e.g. X.astype(float)) if 0/1 is what you mean")
+    if arr.dtype.kind not in "fiu":
         raise IODAError(f"{name} must be numeric, got dtype {arr.dtype}")
     if arr.ndim == 1:
         arr = arr[None, :]
@@ -103,3 +110,221 @@ def check_fitted(obj, attribute: str | None = None) -> None:
         raise NotFittedError(
             f"{type(obj).__name__} is not fitted yet{missing}; call fit before using it"
         )
+
+
+# -- plugin parameters ------------------------------------------------------------------
+#
+# scikit-learn's convention: `__init__` only stores, `fit` validates. Every check refuses a
+# bool where a number is asked (True is not 1), and names the owner, the parameter, the
+# value and what is accepted.
+
+
+def _where(owner: Any) -> str:
+    if owner is None:
+        return ""
+    name = owner if isinstance(owner, str) else getattr(type(owner), "name", type(owner).__name__)
+    return f"{name}: "
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
+def _range(low: float | None, high: float | None, low_open: bool = False,
+           high_open: bool = False) -> str:
+    if low is not None and high is not None:
+        return f"in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+    if low is not None:
+        return f"{'>' if low_open else '>='} {low}"
+    if high is not None:
+        return f"{'<' if high_open else '<='} {high}"
+    return ""
+
+
+def check_int(name: str, value: Any, *, low: int | None = None, high: int | None = None,
+              owner: Any = None) -> int:
+    """Return `value` as an `int` if it is an integer (not a bool) in `[low, high]`.
+
+    Args:
+        name: the parameter's name, for the message.
+        value: what was given.
+        low: inclusive lower bound (None: unbounded).
+        high: inclusive upper bound (None: unbounded).
+        owner: the plugin (or its name) the parameter belongs to, for the message.
+
+    Raises:
+        IODAError: naming the owner, the parameter, the value and the accepted range.
+
+    Example:
+        >>> check_int("k", 3, low=1)
+        3
+        >>> try:
+        ...     check_int("k", True, low=1)
+        ... except IODAError as exc:
+        ...     print(exc)
+        k must be an integer >= 1, got True (bool)
+    """
+    ok = _is_int(value) and (low is None or value >= low) and (high is None or value <= high)
+    if not ok:
+        raise IODAError(f"{_where(owner)}{name} must be an integer {_range(low, high)}".rstrip()
+                        + f", got {value!r} ({type(value).__name__})")
+    return int(value)
+
+
+def check_float(name: str, value: Any, *, low: float | None = None, high: float | None = None,
+                low_open: bool = False, high_open: bool = False, owner: Any = None) -> float:
+    """Return `value` as a `float` if it is a finite real number (not a bool) in range.
+
+    `low_open` / `high_open` make a bound exclusive. NaN and inf are always refused.
+
+    Example:
+        >>> check_float("quantile", 0.99, low=0, high=1, low_open=True)
+        0.99
+    """
+    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_)
+    ok = real and math.isfinite(value)
+    if ok and low is not None:
+        ok = value > low if low_open else value >= low
+    if ok and high is not None:
+        ok = value < high if high_open else value <= high
+    if not ok:
+        accepted = _range(low, high, low_open, high_open)
+        raise IODAError(f"{_where(owner)}{name} must be a finite number {accepted}".rstrip()
+                        + f", got {value!r} ({type(value).__name__})")
+    return float(value)
+
+
+def check_bool(name: str, value: Any, *, owner: Any = None) -> bool:
+    """Return `value` if it is a bool (`True`/`False`, not 0/1 or a string)."""
+    if not isinstance(value, bool | np.bool_):
+        raise IODAError(f"{_where(owner)}{name} must be True or False, got {value!r} "
+                        f"({type(value).__name__})")
+    return bool(value)
+
+
+def check_str(name: str, value: Any, *, choices: Iterable[str] | None = None,
+              owner: Any = None) -> str:
+    """Return `value` if it is a non-empty string (one of `choices`, when given)."""
+    options = None if choices is None else list(choices)
+    if not isinstance(value, str) or not value or (options is not None and value not in options):
+        accepted = "a non-empty string" if options is None else f"one of {options}"
+        raise IODAError(f"{_where(owner)}{name} must be {accepted}, got {value!r} "
+                        f"({type(value).__name__})")
+    return value
+
+
+def check_ints(name: str, value: Any, *, low: int | None = None, high: int | None = None,
+               min_len: int = 0, distinct: bool = False, owner: Any = None) -> tuple[int, ...]:
+    """Return `value` as a tuple of ints if it is a sequence of integers (not bools) in range.
+
+    A string is not a sequence of integers here (no `"01" -> (0, 1)`), nor is a float
+    (no `0.9 -> 0`).
+
+    Example:
+        >>> check_ints("axes", [0, 2], low=0, high=2)
+        (0, 2)
+    """
+    items = None
+    if not isinstance(value, str | bytes | dict) and not np.isscalar(value):
+        try:
+            items = list(value)
+        except TypeError:
+            items = None
+    ok = items is not None and len(items) >= min_len and all(
+        _is_int(v) and (low is None or v >= low) and (high is None or v <= high) for v in items)
+    if ok and distinct:
+        ok = len(set(int(v) for v in items)) == len(items)
+    if not ok:
+        what = f"integers {_range(low, high)}".rstrip()
+        need = f"a list of {'at least ' + str(min_len) + ' ' if min_len else ''}"
+        raise IODAError(f"{_where(owner)}{name} must be {need}{'distinct ' if distinct else ''}"
+                        f"{what}, got {value!r}")
+    return tuple(int(v) for v in items)
+
+
+SEED_MAX = 2**32 - 1  # what numpy, scikit-learn and torch all accept
+
+
+def check_seed(value: Any, *, owner: Any = None, name: str = "seed") -> int:
+    """Return `value` if it is an integer seed in `[0, 2**32 - 1]`."""
+    return check_int(name, value, low=0, high=SEED_MAX, owner=owner)
+
+
+# -- fitted quantities -------------------------------------------------------------------
+
+
+def check_fitted_finite(what: str, value: Any, *, owner: Any = None, cause: str = "",
+                        positive: bool = False) -> None:
+    """Refuse a fitted quantity (a threshold, a scale, a whitening) that is not finite.
+
+    Args:
+        what: what the value is, for the message ("the threshold", "the scale").
+        value: a number or an array.
+        owner: the plugin it belongs to.
+        cause: the likely cause and the remedy, appended to the message.
+        positive: also require every entry > 0 (a scale).
+    """
+    arr = np.asarray(value, dtype=np.float64)
+    bad = ~np.isfinite(arr)
+    if positive:
+        bad |= ~(arr > 0)
+    if bad.any():
+        shown = arr if arr.size <= 6 else f"{int(bad.sum())} of {arr.size} entries bad, e.g. " \
+            f"{arr[bad].ravel()[:3]}"
+        need = "finite and > 0" if positive else "finite"
+        raise IODAError(f"{_where(owner)}{what} fitted on the history is {shown}; it must be "
+                        f"{need}" + (f": {cause}" if cause else ""))
+
+
+def column_scale(X: np.ndarray) -> np.ndarray:
+    """Per column, a power of two within a factor 2 of its largest magnitude (1 for a zero column).
+
+    Dividing by a power of two is exact in floating point, so statistics computed on
+    `X / column_scale(X)` and scaled back are those of `X` (bit for bit, but for entries
+    1e308 times smaller than the column's largest) wherever `X`'s own computation does
+    not overflow, and finite where it would.
+    """
+    top = np.max(np.abs(X), axis=0) if len(X) else np.zeros(X.shape[1])
+    exponent = np.frexp(top)[1] - 1  # 2**(e-1) <= top < 2**e; 2**e overflows near 1.8e308
+    return np.where(top > 0, np.ldexp(1.0, exponent), 1.0)
+
+
+def safe_mean(X: np.ndarray) -> np.ndarray:
+    """`X.mean(axis=0)` without overflow (a sum of states near 1e308 is inf)."""
+    c = column_scale(X)
+    return (X / c).mean(axis=0) * c
+
+
+def safe_std(X: np.ndarray) -> np.ndarray:
+    """`X.std(axis=0)` without overflow: 1e300-sized states give a finite std, not inf.
+
+    Where `X.std(axis=0)` is finite the result is the same (see
+    [`column_scale`][ioda.core.validation.column_scale]).
+    """
+    c = column_scale(X)
+    return (X / c).std(axis=0) * c
+
+
+def check_span(E: np.ndarray, p: float | None, *, owner: Any = None) -> None:
+    """Refuse an embedded history whose distances overflow float64 under the `p`-norm.
+
+    The largest distance between two states of D is at most the `p`-norm of the span of
+    the embedding (max - min per axis); a search computes `|e - e'|^p` sums, so those
+    must be finite for a threshold or a nearest state to mean anything.
+    """
+    if p is None or len(E) == 0:
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        span = np.max(E, axis=0) - np.min(E, axis=0)
+        total = float(np.sum(span**p))
+    if not math.isfinite(total):
+        raise IODAError(
+            f"{_where(owner)}the history spans up to {float(np.max(span)):.3g} along one axis of "
+            f"the metric's embedding, so distances computed as sums of |x - y|^{p:g} overflow "
+            f"float64 (they are finite below about {_OVERFLOW_AT[p] if p in _OVERFLOW_AT else 'a limit'}"
+            "); rescale the states (or use a whitening metric such as mahalanobis)"
+        )
+
+
+_OVERFLOW_AT = {1: "1e308", 2: "1.3e154"}

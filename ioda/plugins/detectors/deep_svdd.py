@@ -8,6 +8,7 @@ the trained weights, so one control step does not pay torch's per-call overhead.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from pathlib import Path
@@ -18,12 +19,25 @@ import numpy as np
 from ioda.core.base import Detector
 from ioda.core.files import atomic_write, read_npz
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError, check_fitted
+from ioda.core.validation import (
+    IODAError,
+    check_bool,
+    check_fitted,
+    check_fitted_finite,
+    check_float,
+    check_int,
+    check_ints,
+    check_seed,
+    safe_mean,
+    safe_std,
+)
 
 if TYPE_CHECKING:
     from torch import nn
 
 _FORMAT = "ioda.deep_svdd.v1"
+# Up to this many states are scored by a compiled loop (equal to rounding), more by numpy.
+_COMPILED_ROWS = 16
 
 
 class DeepSVDD(Detector):
@@ -72,15 +86,27 @@ class DeepSVDD(Detector):
                 layers.append(nn.LeakyReLU(0.1))
         return nn.Sequential(*layers)
 
+    def _check_params(self) -> None:
+        check_ints("hidden_dims", self.hidden_dims, low=1, min_len=1, owner=self)
+        check_int("epochs", self.epochs, low=1, owner=self)
+        check_int("batch_size", self.batch_size, low=1, owner=self)
+        check_float("lr", self.lr, low=0, low_open=True, owner=self)
+        check_float("weight_decay", self.weight_decay, low=0, owner=self)
+        check_seed(self.seed, owner=self)
+        check_bool("progress", self.progress, owner=self)
+
     def _fit(self, X: np.ndarray) -> None:
-        if not self.hidden_dims:
-            raise IODAError("hidden_dims must list at least one layer width, got ()")
+        self._check_params()
         import torch
         from torch import nn
         from tqdm.auto import tqdm
 
-        self.mean_ = X.mean(axis=0)
-        self.scale_ = X.std(axis=0) + 1e-8
+        # safe_std: states of 1e300 would overflow X.std to inf, so every state would be
+        # standardised to 0 and score alike.
+        self.mean_ = safe_mean(X)
+        self.scale_ = safe_std(X) + 1e-8
+        check_fitted_finite("the standardisation (mean, scale)", [*self.mean_, *self.scale_],
+                            owner=self, cause="the states are too large to standardise")
         Z = torch.as_tensor((X - self.mean_) / self.scale_, dtype=torch.float32)
         generator = torch.Generator().manual_seed(self.seed)
         with torch.random.fork_rng(devices=[]):
@@ -107,11 +133,20 @@ class DeepSVDD(Detector):
         self.weights_ = [m.weight.detach().numpy().T.astype(np.float64).copy()
                          for m in net if isinstance(m, nn.Linear)]
         self.center_ = center.numpy().astype(np.float64)
+        check_fitted_finite("the network", np.concatenate([W.ravel() for W in self.weights_]),
+                            owner=self, cause=f"training diverged (lr={self.lr}); lower lr")
 
     def _score(self, X: np.ndarray) -> np.ndarray:
-        # The hot path of a control step: fewer numpy calls and no temporaries beyond one
-        # per layer. Bit-for-bit the same as ``np.where(h > 0, h, 0.1 * h)`` for the leaky
-        # ReLU and ``((h - c) ** 2).sum(1)`` for the score.
+        if len(X) <= _COMPILED_ROWS:  # a control step: numpy's per-call overhead dominates
+            kernels = _kernels()
+            try:
+                return kernels.svdd_scores(X, self.mean_, self.scale_, tuple(self.weights_),
+                                           self.center_)
+            except kernels.NumbaError:  # weights of mixed array types: the numpy pass below
+                pass
+        # A batch: fewer numpy calls and no temporaries beyond one per layer. Bit-for-bit
+        # the same as ``np.where(h > 0, h, 0.1 * h)`` for the leaky ReLU and
+        # ``((h - c) ** 2).sum(1)`` for the score.
         h = X - self.mean_
         h /= self.scale_
         weights = self.weights_
@@ -150,16 +185,34 @@ class DeepSVDD(Detector):
         det = cls(**{k: v for k, v in params.items() if k in cls.default_params()})
         det.weights_ = [data[f"weight_{i}"] for i in range(n)]
         det.mean_, det.scale_ = data["mean"], data["scale"]
-        det.center_, det.threshold_ = data["center"], float(data["threshold"])
-        det.dim_ = len(det.mean_)
+        det.center_, det.threshold_ = data["center"], data["threshold"]
         if "decision_scores" in data:
             det.decision_scores_ = data["decision_scores"]
-        shapes_ok = det.weights_ and det.weights_[0].shape[0] == det.dim_ and all(
-            a.shape[1] == b.shape[0] for a, b in zip(det.weights_[:-1], det.weights_[1:], strict=True)
-        ) and det.center_.shape == (det.weights_[-1].shape[1],)
+        arrays = [*det.weights_, det.mean_, det.scale_, det.center_, det.threshold_,
+                  *([det.decision_scores_] if "decision_scores" in data else [])]
+        if any(a.dtype.kind != "f" or not np.isfinite(a).all() for a in arrays):
+            raise IODAError(f"{path.name} holds non-float or non-finite values (weights, mean, "
+                            "scale, center or threshold): a detector fitted from it would flag "
+                            "nothing or everything")
+        det.threshold_ = float(det.threshold_)
+        det.dim_ = len(det.mean_) if det.mean_.ndim == 1 else -1
+        shapes_ok = det.dim_ > 0 and all(W.ndim == 2 for W in det.weights_) and \
+            det.scale_.shape == det.mean_.shape and det.weights_[0].shape[0] == det.dim_ and all(
+                a.shape[1] == b.shape[0] for a, b in zip(det.weights_[:-1], det.weights_[1:], strict=True)
+            ) and det.center_.shape == (det.weights_[-1].shape[1],) and det.threshold_ >= 0
         if not shapes_ok:
-            raise IODAError(f"{path.name} has inconsistent weight shapes")
+            raise IODAError(f"{path.name} has inconsistent weight shapes (or a negative threshold)")
+        if not (det.scale_ > 0).all():
+            raise IODAError(f"{path.name} holds a scale of 0 or below: {det.scale_.tolist()}")
         return det
+
+
+@functools.cache
+def _kernels():
+    """The compiled kernels, imported on first use: registering the plugin loads no numba."""
+    from ioda.plugins.detectors import kernels
+
+    return kernels
 
 
 @hookimpl

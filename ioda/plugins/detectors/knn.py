@@ -9,7 +9,7 @@ import numpy as np
 from ioda.core.base import Detector, Search, takes_check_input
 from ioda.core.hookspecs import hookimpl
 from ioda.core.plugins import create
-from ioda.core.validation import IODAError
+from ioda.core.validation import IODAError, check_int, check_seed, check_str
 
 
 class KNN(Detector):
@@ -44,18 +44,24 @@ class KNN(Detector):
         self.seed = seed
 
     def _fit(self, X: np.ndarray) -> None:
-        metric = create("metric", self.metric).fit(X)
+        self._check_params(len(X))
+        metric = create("metric", check_str("metric", self.metric, owner=self)).fit(X)
         self._use(X, create("search", self.search).fit(X, metric))
 
     def fit_with_search(self, X, search: Search) -> KNN:
         """Fit through an already fitted `search` over `X` (shared with the projection)."""
         X = self._check_history(X)
+        self._check_params(len(X))
         self._use(X, search)
         return self._calibrate(X)
 
+    def _check_params(self, n: int) -> None:
+        check_int("k", self.k, low=1, high=n - 1, owner=self)
+        check_str("search", self.search, owner=self)
+        check_int("calibration_size", self.calibration_size, low=1, owner=self)
+        check_seed(self.seed, owner=self)
+
     def _use(self, X: np.ndarray, search: Search) -> None:
-        if not isinstance(self.k, int) or not 1 <= self.k < len(X):
-            raise IODAError(f"k must be an integer in [1, {len(X) - 1}] for this history, got {self.k}")
         self.search_ = search
         self._query_unchecked = takes_check_input(search.query)
 

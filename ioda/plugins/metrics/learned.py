@@ -64,7 +64,21 @@ from ioda.core.base import Metric
 from ioda.core.files import atomic_write, read_npz
 from ioda.core.history import History
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError, as_states, check_fitted
+from ioda.core.validation import (
+    IODAError,
+    as_states,
+    check_bool,
+    check_fitted,
+    check_fitted_finite,
+    check_float,
+    check_int,
+    check_ints,
+    check_seed,
+    check_span,
+    check_str,
+    safe_mean,
+    safe_std,
+)
 
 if TYPE_CHECKING:
     import torch
@@ -78,7 +92,7 @@ _EXCLUDED = -1e9  # logit of an anchor against itself: never a candidate
 
 
 def _standard_scale(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    mean, std = X.mean(axis=0), X.std(axis=0)
+    mean, std = safe_mean(X), safe_std(X)  # finite for states of 1e300 too
     # An axis constant in D (a fixed goal, say) is left unscaled rather than divided by ~0.
     return mean, np.where(std > 1e-8 * max(float(std.max()), 1e-300), std, 1.0)
 
@@ -147,7 +161,7 @@ class Learned(Metric):
         """
         X = as_states(X, name="history", min_rows=2)
         if self.weights is not None:
-            return self._load_into(X.shape[1])
+            return self._load_into(check_str("weights", self.weights, owner=self), X)
         ids = np.zeros(len(X), dtype=np.int64) if episode_ids is None else np.asarray(episode_ids)
         if ids.shape != (len(X),) or ids.dtype.kind not in "iu":
             raise IODAError(f"episode_ids must be integers of shape ({len(X)},), got {ids.dtype} {ids.shape}")
@@ -167,19 +181,14 @@ class Learned(Metric):
         return self.fit(history.states, episode_ids=history.episode_ids, actions=history.actions)
 
     def _check_params(self) -> None:
-        hidden = tuple(self.hidden_dims)
-        if not all(isinstance(w, int | np.integer) and w >= 1 for w in hidden):
-            raise IODAError(f"hidden_dims must be positive integers, got {self.hidden_dims!r}")
+        check_ints("hidden_dims", self.hidden_dims, low=1, owner=self)  # () is a linear map
         for key, low in (("embed_dim", 1), ("window", 1), ("epochs", 1), ("batch_size", 2)):
-            value = getattr(self, key)
-            if not isinstance(value, int | np.integer) or value < low:
-                raise IODAError(f"{key} must be an integer >= {low}, got {value!r}")
-        if not self.lr > 0:
-            raise IODAError(f"lr must be > 0, got {self.lr}")
-        if not 0.0 <= self.action_weight <= 1.0:
-            raise IODAError(f"action_weight must be in [0, 1], got {self.action_weight}")
-        if not self.weight_decay >= 0:
-            raise IODAError(f"weight_decay must be >= 0, got {self.weight_decay}")
+            check_int(key, getattr(self, key), low=low, owner=self)
+        check_float("lr", self.lr, low=0, low_open=True, owner=self)
+        check_float("action_weight", self.action_weight, low=0, high=1, owner=self)
+        check_float("weight_decay", self.weight_decay, low=0, owner=self)
+        check_seed(self.seed, owner=self)
+        check_bool("progress", self.progress, owner=self)
 
     def _network(self, dim: int) -> nn.Sequential:
         from torch import nn
@@ -254,7 +263,10 @@ class Learned(Metric):
         linear = [m for m in net if isinstance(m, nn.Linear)]
         self.weights_ = [m.weight.detach().numpy().T.astype(np.float64) for m in linear]
         self.biases_ = [m.bias.detach().numpy().astype(np.float64) for m in linear]
+        check_fitted_finite("the network", np.concatenate([a.ravel() for a in self.weights_ + self.biases_]),
+                            owner=self, cause=f"training diverged (lr={self.lr}); lower lr")
         self._compile(X.shape[1])
+        check_span(self._embed(X), self.p, owner=self)
 
     @staticmethod
     def _action_target(A: torch.Tensor, anchor: np.ndarray, cand: np.ndarray,
@@ -334,14 +346,16 @@ class Learned(Metric):
         metric._compile(dim)
         return metric
 
-    def _load_into(self, dim: int) -> Learned:
-        loaded = type(self).load(self.weights)
+    def _load_into(self, weights: str, X: np.ndarray) -> Learned:
+        loaded = type(self).load(weights)
+        dim = X.shape[1]
         if loaded.dim_ != dim:
             raise IODAError(f"the weights in {Path(self.weights).name} are for {loaded.dim_}-dimensional "
                             f"states, but the history has dimension {dim}")
         for key in ("weights_", "biases_", "mean_", "scale_", "losses_"):
             setattr(self, key, getattr(loaded, key))
         self._compile(dim)
+        check_span(self._embed(X), self.p, owner=self)
         return self
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from ioda.core.base import Metric
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError, as_states
+from ioda.core.validation import as_states, check_ints, check_span
 
 
 class _Lp(Metric):
@@ -24,17 +24,16 @@ class _Lp(Metric):
 
     def fit(self, X, y=None) -> _Lp:
         X = as_states(X, name="history")
-        self.dim_ = X.shape[1]
         if self.axes is None:
             self.axes_ = None
-            return self
-        axes = [int(a) for a in self.axes]
-        bad = [a for a in axes if not 0 <= a < self.dim_]
-        if not axes or bad or len(set(axes)) != len(axes):
-            raise IODAError(
-                f"axes must be distinct state axes in 0..{self.dim_ - 1}, got {list(self.axes)}"
-            )
-        self.axes_ = np.array(axes)
+        else:  # integers only: no 0.7 -> 0, "01" -> (0, 1) or True -> 1
+            axes = check_ints("axes", self.axes, low=0, high=X.shape[1] - 1, min_len=1,
+                              distinct=True, owner=self)
+            self.axes_ = np.array(axes, dtype=np.intp)
+        # Squares of L2 overflow from about 1e154: a threshold or nearest state computed
+        # from such distances is NaN or arbitrary.
+        check_span(X if self.axes_ is None else X[:, self.axes_], self.p, owner=self)
+        self.dim_ = X.shape[1]
         return self
 
     def _embed(self, X: np.ndarray) -> np.ndarray:

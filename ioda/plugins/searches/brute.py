@@ -8,6 +8,7 @@ import numpy as np
 
 from ioda.core.base import Search
 from ioda.core.hookspecs import hookimpl
+from ioda.core.validation import check_int, check_span
 
 
 class BruteForce(Search):
@@ -28,8 +29,11 @@ class BruteForce(Search):
         self.chunk_elements = chunk_elements
 
     def _build(self, states: np.ndarray) -> None:
+        check_int("chunk_elements", self.chunk_elements, low=1, owner=self)
         self.states_ = states
         self.embedded_ = self.metric_.embed(states) if self.metric_.p is not None else None
+        if self.embedded_ is not None:
+            check_span(self.embedded_, self.metric_.p, owner=self)
 
     def _distances(self, X: np.ndarray) -> np.ndarray:
         if self.embedded_ is None:

@@ -9,6 +9,7 @@ from scipy.spatial import cKDTree
 
 from ioda.core.base import Search
 from ioda.core.hookspecs import hookimpl
+from ioda.core.validation import check_int, check_span
 
 
 class KDTree(Search):
@@ -28,8 +29,10 @@ class KDTree(Search):
         self.leafsize = leafsize
 
     def _build(self, states: np.ndarray) -> None:
-        self.tree_ = cKDTree(self.metric_.embed(states), leafsize=self.leafsize,
-                             balanced_tree=False, compact_nodes=False)
+        check_int("leafsize", self.leafsize, low=1, owner=self)
+        E = self.metric_.embed(states)
+        check_span(E, self.metric_.p, owner=self)
+        self.tree_ = cKDTree(E, leafsize=self.leafsize, balanced_tree=False, compact_nodes=False)
 
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         dist, idx = self.tree_.query(self._embed_queries(X), k=k, p=self.metric_.p)
