@@ -379,9 +379,6 @@ def test_stop_zeroes_only_the_robot_axes():
     np.testing.assert_array_equal(action, [0.0, 0.7, 0.0])
 
 
-@pytest.mark.xfail(strict=True, reason="Controller.act casts the policy's output with "
-                   "np.asarray(..., dtype=np.float64) before Partition.compose can refuse it; "
-                   "the lead's fix: pass the raw output to compose (controller.py is the lead's)")
 @pytest.mark.parametrize("output", [np.array([True, False]), np.array(["0.5", "1"])])
 def test_a_bool_or_string_policy_output_is_refused_not_coerced(output):
     """Mutation: `dtype=np.float64` dropped survives, because the cast is itself a coercion
@@ -624,6 +621,15 @@ def test_a_part_for_another_dimension_is_refused_naming_the_failure(parts):
     with pytest.raises(ioda.IODAError, match=r"^the detector iforest cannot handle states of the history's "
                                               r"dimension 2: IODAError: states have dimension 2"):
         ioda.IODA(other, search, history)
+
+
+def test_a_search_for_another_dimension_is_refused_naming_it(parts):
+    history, _, _, knn = parts
+    other = trajectories(100, 3, seed=0).states
+    search = ioda.create("search", "kdtree").fit(other, ioda.create("metric", "l1").fit(other))
+    with pytest.raises(ioda.IODAError, match=r"^the search kdtree cannot handle states of the history's "
+                                              r"dimension 2: IODAError: states have dimension 2"):
+        ioda.IODA(knn, search, history)
 
 
 def test_a_search_over_another_history_is_refused(parts):

@@ -102,7 +102,8 @@ def targets_markdown(walk_rows: list[dict[str, Any]], det_rows: list[dict[str, A
                      f"{_verdict(r['p50_us'] <= r['target_us'], r['p50_us'] / r['target_us'])} |")
         if math.isfinite(r["library_batch_per_s"]):
             ok = r["batch_per_s"] >= 0.9 * r["library_batch_per_s"]  # 10%: run-to-run noise
-            lines.append(f"| {r['detector']}: batch scoring at least as fast as the library's | "
+            lines.append(f"| {r['detector']}: batch scoring at least as fast as the library's "
+                         "(within 10%, run-to-run noise) | "
                          f"{fmt(r['batch_per_s'], 0)} /s vs {fmt(r['library_batch_per_s'], 0)} /s | "
                          f"{_verdict(ok, r['library_batch_per_s'] / r['batch_per_s'])} |")
     return "\n".join(lines) + "\n"

@@ -46,13 +46,21 @@ def deep_svdd(D: np.ndarray, kind: str, args) -> tuple[DeepSVDD, int]:
     return det, fit_n
 
 
-def walk_step_times(step: ioda.IODA, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nanoseconds of each ``step.imagine`` call along the walks, the distances and flags."""
-    ns = np.empty(W.shape[:2], dtype=np.int64)
-    dist = np.empty(W.shape[:2])
-    flagged = np.empty(W.shape[:2], dtype=bool)
+def walk_step_times(step: ioda.IODA, W: np.ndarray, budget_s: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nanoseconds of each ``step.imagine`` call along the walks, the distances and flags.
+
+    Whole walks only: after ``budget_s`` seconds the walks not begun are left out (NaN
+    distance, time -1), so a slow search does not hold up the run.
+    """
+    ns = np.full(W.shape[:2], -1, dtype=np.int64)
+    dist = np.full(W.shape[:2], np.nan)
+    flagged = np.zeros(W.shape[:2], dtype=bool)
     clock = time.perf_counter_ns
+    start = time.perf_counter()
     for w, walk in enumerate(W):
+        if w and time.perf_counter() - start > budget_s:
+            break
         step.reset()  # an episode starts
         for s, q in enumerate(walk):
             t0 = clock()
@@ -76,8 +84,14 @@ def run_walks(kind: str, n: int, d: int, args, bar) -> list[dict[str, Any]]:
     searches = _fit_searches(list(dict.fromkeys(["kdtree", *args.walk_searches])), D, metric, args)
     build_s = time.perf_counter() - t0
     oracle = searches["kdtree"]
+    # The k-d tree checks every step up to d = 16; beyond, it takes 0.1-1 s a far state,
+    # so it checks every 13th.
+    stride = 1 if d <= 16 else 13  # co-prime with 40 steps: every step of a walk gets checked
+    checked = np.zeros(len(flat), dtype=bool)
+    checked[::stride] = True
+    truth = np.full(len(flat), np.nan)
     with threadpool_limits(limits=1):
-        truth = oracle._query(flat, 1)[0][:, 0]
+        truth[checked] = oracle._query(flat[checked], 1)[0][:, 0]
         unit = float(np.median(oracle._query(D[rng.integers(0, n, 2000)], 2)[0][:, 1]))
     fresh, _ = history_states(kind, 4 * BATCH, d, args.seed, stream=1)
     familiar = fresh[det._score(fresh) <= det.threshold_]
@@ -108,19 +122,24 @@ def run_walks(kind: str, n: int, d: int, args, bar) -> list[dict[str, Any]]:
             step = ioda.IODA(det, search, history, metric=metric, track=track)
             with threadpool_limits(limits=1):
                 step.imagine(flat[0])  # warm-up: compiled kernels, caches
-                ns, dist, flagged = walk_step_times(step, W)
-                per_s, size = time_batch(step.imagine, batch, 100.0, args.budget)
+                ns, dist, flagged = walk_step_times(step, W, 60 * args.budget)
+                timed = ns >= 0
+                ns = ns[timed]
+                p50, p99 = percentiles(ns)
+                per_s, size = (time_batch(step.imagine, batch, 100.0, args.budget) if p50 < 1000
+                               else (math.nan, 0))  # a slow search: its batch takes minutes
             us = ns / 1e3
-            hit = np.isclose(dist[flagged], truth[flagged], rtol=1e-5, atol=1e-7)  # as the grid's recall
-            p50, p99 = percentiles(ns)
+            mask = flagged & checked & timed
+            hit = np.isclose(dist[mask], truth[mask], rtol=1e-5, atol=1e-7)  # as the grid's recall
             rows.append(dict(
                 history=kind, n=n, d=d, metric=args.metric, search=label, track=track,
-                walks=len(W), steps=W.shape[1], flagged=float(flagged.mean()),
+                walks=int(timed.sum()) // W.shape[1], steps=W.shape[1],
+                flagged=float(flagged[timed].mean()),
                 p50_us=p50, p90_us=float(np.percentile(us, 90)), p99_us=p99,
                 max_us=float(us.max()), mean_us=float(us.mean()),
                 over_1ms=int((us > 1000).sum()), recall_at_1=float(hit.mean()) if len(hit) else math.nan,
-                gap_first=float(np.median(truth.reshape(W.shape[:2])[:, 0]) / unit),
-                gap_last=float(np.median(truth.reshape(W.shape[:2])[:, -1]) / unit),
+                gap_first=float(np.nanmedian(truth.reshape(W.shape[:2])[:, 0]) / unit),
+                gap_last=float(np.nanmedian(truth.reshape(W.shape[:2])[:, -1]) / unit),
                 reference_p50_us=ref_p50, speedup_p50=ref_p50 / p50,
                 batch_per_s=per_s, batch=size, fit_n=fit_n,
                 notes="; ".join(x for x in (
@@ -128,6 +147,9 @@ def run_walks(kind: str, n: int, d: int, args, bar) -> list[dict[str, Any]]:
                     f"{label} built in {build_s:.0f} s (all searches)" if label == args.walk_searches[0]
                     and track else "",
                     f"M={search.m}, efSearch={search.ef_search}" if _base(label) == "faiss-hnsw" else "",
+                    f"timed on {timed.sum()} of {len(timed)} steps" if not timed.all() else "",
+                    f"recall on every {stride}th step" if stride > 1 else "",
+                    "batch not timed (p50 over 1 ms)" if not size else "",
                 ) if x),
             ))
             bar.update(1)

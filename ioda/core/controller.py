@@ -63,7 +63,10 @@ class Controller:
         self.ioda, self.failure = ioda, failure
 
     def reset(self) -> None:
-        """Start an episode: reset the failure predicate when it keeps per-episode state."""
+        """Start an episode: forget the IODA step's last state (its search's tracker) and
+        reset the failure predicate when it keeps per-episode state."""
+        if self.ioda is not None:
+            self.ioda.reset()
         if isinstance(self.failure, EpisodePredicate):
             self.failure.reset()
 
@@ -95,8 +98,9 @@ class Controller:
                 info.update(ood=True, distance=float(extra["distance"][0]),
                             index=int(extra["index"][0]),
                             policy_obs=imagined[0].astype(dtype, copy=False))
-        robot_action = np.asarray(self.policy(info["policy_obs"]), dtype=np.float64)
+        # Uncast: compose refuses a bool, string or non-finite output, naming the policy.
+        robot_action = np.asarray(self.policy(info["policy_obs"]))
         if self.condition == "stop" and self.failure(obs):
-            robot_action = np.zeros_like(robot_action)
+            robot_action = np.zeros(robot_action.shape)
             info["stopped"] = True
         return self.partition.compose(user_action, robot_action), info
