@@ -33,6 +33,8 @@ nav:
   - Add a task: tasks.md
   - Sweeps: sweeps.md
   - Benchmarks: benchmarks.md
+  - Leaderboard: leaderboard.md
+  - Run a user study: study.md
   - Performance: performance.md
   - Safety and reliability: safety.md
   - API reference:
@@ -43,6 +45,7 @@ nav:
       - Searches: reference/searches.md
       - Benchmarks and reports: reference/bench.md
       - Tasks: reference/tasks.md
+      - Live play and studies: reference/play.md
 
 markdown_extensions:
   - admonition

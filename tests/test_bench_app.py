@@ -146,6 +146,10 @@ def test_the_search_that_ran_is_in_the_results(cfg_of, tmp_path):
     with open(tmp_path / "out" / "results.csv") as f:
         row = next(csv.DictReader(f))
     assert row["search_used"] == "faiss" and row["search_fallback"] == ""
+    assert row["detector_shares_search"] == "True"  # knn's own metric/search did not run
+    run(cfg_of("condition=ioda", "detector=iforest", "search=faiss", *FAST), tmp_path / "own")
+    with open(tmp_path / "own" / "results.csv") as f:
+        assert next(csv.DictReader(f))["detector_shares_search"] == "False"
 
 
 @pytest.mark.parametrize("experiment", ["paper_nav2d", "paper_pour", "compare_nav2d", "compare_all"])

@@ -47,3 +47,23 @@ def test_check_detector_names_the_failing_check():
 
     with pytest.raises(AssertionError, match="check_far_states_score_higher: states far from D"):
         ioda.core.checks.check_detector(Constant)
+
+
+def test_only_a_declared_baseline_skips_the_far_state_checks():
+    names = {name for name, _ in ioda.core.checks.detector_checks(ioda.get_plugin("detector", "never"))}
+    assert "check_far_states_flagged" not in names and "check_far_states_score_higher" not in names
+    assert "check_predict" in names and "check_nan_refused" in names  # the rest still applies
+    real = {cls.name for cls in ioda.registry("detector").values() if not cls.baseline}
+    assert {"knn", "deep_svdd", "iforest"} <= real  # a real detector is checked on far states
+
+    class Constant(ioda.Detector):  # ignores the state but does not say so: still checked
+        name = "constant"
+
+        def _fit(self, X):
+            self.fitted_ = True
+
+        def _score(self, X):
+            return X[:, 0] * 0.0
+
+    names = {name for name, _ in ioda.core.checks.detector_checks(Constant)}
+    assert "check_far_states_flagged" in names

@@ -18,8 +18,9 @@ from ioda.core.policy_files import load_sac_actor
 from ioda.core.sac_actor import SACActor
 
 POLICIES = pathlib.Path(__file__).parent.parent / "ioda" / "tasks"
-SHIPPED = [POLICIES / "nav2d/policies/return.zip", POLICIES / "nav2d/policies/leave_penalty.zip",
-           POLICIES / "pour/policies/carry.zip"]
+SHIPPED = [POLICIES / "nav2d/policies/return_seed0.zip",
+           POLICIES / "nav2d/policies/leave_penalty_seed0.zip",
+           POLICIES / "pour/policies/carry_seed0.zip"]
 RETURN = SHIPPED[0]
 
 
@@ -191,10 +192,11 @@ def test_missing_file_and_absurd_sizes_are_refused(tmp_path, monkeypatch):
     with pytest.raises(IODAError, match="no SAC policy file at .*nothing.zip"):
         load_sac_actor(tmp_path / "nothing.zip")
     monkeypatch.setitem(policy_files.MAX_MEMBER_BYTES, "policy.pth", 1000)
-    with pytest.raises(IODAError, match=r"return.zip: 'policy.pth' unpacks to 104899 bytes; at most 1000"):
+    with pytest.raises(IODAError,
+                       match=r"return_seed0.zip: 'policy.pth' unpacks to 104899 bytes; at most 1000"):
         load_sac_actor(RETURN)
     monkeypatch.setattr(policy_files, "MAX_FILE_BYTES", 1000)
-    with pytest.raises(IODAError, match="return.zip is 254089 bytes"):
+    with pytest.raises(IODAError, match=f"return_seed0.zip is {RETURN.stat().st_size} bytes"):
         load_sac_actor(RETURN)
 
 
@@ -210,10 +212,10 @@ def test_caller_bounds_must_agree_with_the_file(tmp_path):
 
 def test_observations_are_checked_at_call():
     actor = load_sac_actor(RETURN)
-    with pytest.raises(IODAError, match=r"return.zip takes observations of shape \(4,\) or \(n, 4\), "
+    with pytest.raises(IODAError, match=r"return_seed0.zip takes observations of shape \(4,\) or \(n, 4\), "
                                         r"got dtype float64 shape \(3,\)"):
         actor(np.zeros(3))
-    with pytest.raises(IODAError, match="return.zip: observations must be finite"):
+    with pytest.raises(IODAError, match="return_seed0.zip: observations must be finite"):
         actor([0.0, np.nan, 0.0, 0.0])
     with pytest.raises(IODAError, match="dtype <U1"):
         actor(["a", "b", "c", "d"])

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -51,9 +52,10 @@ def small_csv(tmp_path):
     rows = []
     for condition, successes in (("rl", [1, 0, 0, 1]), ("ioda", [1, 1, 1, 0])):
         for i, s in enumerate(successes):
-            rows.append({"job": condition, "task": "nav2d", "variant": "leave_penalty", "user": "auto",
-                         "condition": condition, "detector": "deep_svdd", "metric": "l1",
-                         "search": "kdtree", "seed": 0, "episode": i, "success": bool(s),
+            rows.append({"job": condition, "task": "nav2d", "variant": "leave_penalty",
+                         "level": "near", "user": "auto", "condition": condition,
+                         "detector": "deep_svdd", "metric": "l1", "search": "kdtree", "seed": 0,
+                         "episode": i, "success": bool(s), "score": float(s),
                          "steps": 100 + 10 * i, "ioda_ms_per_step": 0.05,
                          "expectation_deviation": 0.1 * (2 - s)})
     path = tmp_path / "results.csv"
@@ -68,7 +70,8 @@ def test_report_rebuilds_from_the_csv_alone(small_csv, capsys):
     c = compare([1, 1, 1, 0], [1, 0, 0, 1])
     assert f"| {c.t:.3g} | {c.p:.3g} | {c.bf10:.3g} |" in text
     assert "Pearson r = -1" in text  # deviation is exactly 0.1 * (2 - success)
-    assert (small_csv.parent / "nav2d_variant_leave_penalty__user_auto_success.png").stat().st_size > 0
+    picture = small_csv.parent / "nav2d_variant_leave_penalty__level_near__user_auto_score.png"
+    assert picture.stat().st_size > 0
 
 
 def test_report_of_an_empty_directory_fails_clearly(tmp_path, capsys):
@@ -79,3 +82,102 @@ def test_report_of_an_empty_directory_fails_clearly(tmp_path, capsys):
 def test_two_constant_groups_that_differ_are_infinitely_apart():
     c = compare([1, 1, 1], [0, 0, 0])
     assert c.t == math.inf and c.p == 0.0 and c.bf10 == math.inf
+
+
+# -- aggregates over runs and tasks (Agarwal et al. 2021) ------------------------------
+
+
+def test_iqm_cuts_a_quarter_from_each_end():
+    from ioda.report.aggregate import iqm
+
+    assert iqm([0, 0, 1, 5, 9, 100, 100, 100]) == pytest.approx(28.75)  # mean of 1, 5, 9, 100
+    assert iqm([1, 2, 3, 4, 5, 6, 7]) == pytest.approx(4.0)  # floor(7 / 4) = 1 cut each end
+    assert math.isnan(iqm([]))
+
+
+def test_stratified_bootstrap_matches_the_exact_distribution():
+    from ioda.report.aggregate import pooled_mean, stratified_bootstrap_ci
+
+    # Two tasks with runs {0, 1}: a redrawn task mean is 0, 1/2, 1 w.p. 1/4, 1/2, 1/4, so
+    # the pooled mean is 0, 1/4, 1/2, 3/4, 1 w.p. 1/16, 4/16, 6/16, 4/16, 1/16: its
+    # quartiles are 1/4 and 3/4.
+    point, low, high = stratified_bootstrap_ci([[0, 1], [0, 1]], pooled_mean, reps=4000,
+                                               confidence=0.5, seed=1)
+    assert (point, low, high) == (0.5, 0.25, 0.75)
+
+
+def test_stratified_bootstrap_redraws_runs_within_each_task_only():
+    from ioda.report.aggregate import pooled_mean, stratified_bootstrap_ci
+
+    # Every redraw keeps three runs of each task, so the pooled mean is always 1/2;
+    # an unstratified bootstrap would spread it.
+    assert stratified_bootstrap_ci([[0, 0, 0], [1, 1, 1]], pooled_mean, reps=200) == (0.5, 0.5, 0.5)
+    again = stratified_bootstrap_ci([[0, 1, 2], [3, 5]], reps=300, seed=4)
+    assert again == stratified_bootstrap_ci([[0, 1, 2], [3, 5]], reps=300, seed=4)
+    with pytest.raises(ValueError, match="NaN"):
+        stratified_bootstrap_ci([[0, float("nan")]])
+
+
+def test_performance_profile_weights_each_task_equally():
+    from ioda.report.aggregate import performance_profile
+
+    profile = performance_profile([[0.2, 0.6, 0.7, 0.9], [0.1, 0.3]], [0.0, 0.25, 0.65, 1.0])
+    # task 1: 4/4, 3/4, 2/4, 0; task 2: 2/2, 1/2, 0, 0
+    assert profile.tolist() == pytest.approx([1.0, 0.625, 0.25, 0.0])
+
+
+def test_nested_mean_ci_counts_each_seed_once():
+    from ioda.report.aggregate import nested_mean_ci
+
+    values = [1, 3, 5, 7, 9, 11, float("nan")]
+    seeds = [0, 0, 1, 2, 2, 2, 1]
+    mean, half, n = nested_mean_ci(values, seeds)
+    # seed means 2, 5, 9: mean 16/3, sd 3.511885, se 2.027588, t(0.975, 2) = 4.302653
+    assert n == 3 and mean == pytest.approx(16 / 3)
+    assert half == pytest.approx(4.302653 * 2.027588, rel=1e-5)
+
+
+# -- the leaderboard --------------------------------------------------------------------
+
+
+@pytest.fixture
+def leaderboard_frame():
+    rng = np.random.default_rng(0)
+    rows = []
+    for detector, level in (("good", 0.9), ("middling", 0.55), ("bad", 0.1)):
+        for setting in ("far", "sparse"):
+            for seed in range(4):
+                job = f"{detector}_{setting}_{seed}"
+                for episode in range(3):
+                    score = float(np.clip(level + rng.normal(0, 0.03), 0, 1))
+                    rows.append({"job": job, "task": "nav2d", "variant": "leave_penalty",
+                                 "level": setting, "user": "x_position", "condition": "ioda",
+                                 "detector": detector, "metric": "l1", "search": "kdtree",
+                                 "seed": 0, "policy_seed": seed, "episode": episode,
+                                 "score": score, "success": score > 0.5, "steps": 100,
+                                 "ioda_ms_per_step": 0.2, "expectation_deviation": 1 - score,
+                                 "flagged_fraction": level, "auroc_outside": level,
+                                 "tpr_outside": level, "fpr_outside": 0.05})
+    return pd.DataFrame(rows)
+
+
+def test_leaderboard_ranks_by_iqm_and_names_separated_pairs(leaderboard_frame, tmp_path):
+    from ioda.report.leaderboard import build, explain, section
+
+    entries, keys = build(leaderboard_frame, "nav2d", "score", reps=300)
+    assert [e.detector for e in entries] == ["good", "middling", "bad"]
+    assert keys == ["variant", "level"] and entries[0].runs == 8
+    assert entries[0].iqm[1] > entries[1].iqm[2]  # the CIs do not overlap
+    assert "misses most unfamiliar states" in explain(entries[2], 3, entries)
+    lines = "\n".join(section(leaderboard_frame, "nav2d", "score", tmp_path))
+    assert "| 1 | `good` | 8 |" in lines and "`good` > `bad`" in lines
+    assert (tmp_path / "nav2d_profile.png").stat().st_size > 0
+
+
+def test_the_report_of_a_detector_sweep_holds_the_leaderboard(leaderboard_frame, tmp_path):
+    csv_path = tmp_path / "results.csv"
+    leaderboard_frame.to_csv(csv_path, index=False)
+    assert report_main([str(csv_path)]) == 0
+    text = (tmp_path / "report.md").read_text()
+    assert "### Leaderboard: detectors under IODA" in text
+    assert "across policy seeds" in text and "| seeds |" in text

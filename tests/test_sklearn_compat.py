@@ -41,7 +41,11 @@ def test_fitted_detector_follows_pyod_conventions(name):
     assert isinstance(det.threshold_, float)
     np.testing.assert_array_equal(det.decision_function(X[:20]), det.score(X[:20]))
     assert det.decision_scores_.ndim == 1
-    assert det.threshold_ == pytest.approx(np.quantile(det.decision_scores_, det.quantile))
+    if cls.baseline:  # not calibrated on D: its threshold lies above or below every score
+        flagged = det.predict(X)
+        assert flagged.all() or not flagged.any()
+    else:
+        assert det.threshold_ == pytest.approx(np.quantile(det.decision_scores_, det.quantile))
 
 
 def test_set_params_changes_what_is_fitted():

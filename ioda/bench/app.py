@@ -23,6 +23,7 @@ from tqdm.auto import tqdm
 
 from ioda.bench.configs import build_step, check_options, register_plugin_configs, user_factory
 from ioda.core.controller import Controller
+from ioda.core.detection import run_detection
 from ioda.core.episode import run_episode
 from ioda.core.plugins import get_plugin
 from ioda.core.results import ERROR_JSON, read_complete, write_error, write_results
@@ -72,9 +73,11 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
                episode=0)
     step = build_step(cfg, setup.history)
     columns = config_columns(cfg)
-    if step is not None:  # what really ran (ioda.build may fall back to brute force)
-        columns["search_used"] = step.search.name
-        columns["search_fallback"] = step.search_fallback or ""
+    if step is not None:  # what really ran: a fallback search, knn on the projection's index
+        provenance = step.provenance
+        columns["search_used"] = provenance["search"]
+        columns["search_fallback"] = provenance["search_fallback"] or ""
+        columns["detector_shares_search"] = provenance["detector_shares_search"]
     controller = Controller(setup.policy, setup.partition, cfg.condition.name, ioda=step,
                             failure=setup.failure)
     env = PartitionedControl(setup.env, controller)
@@ -88,7 +91,8 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
                              succeeded=trial.succeeded)
         rows.append({**columns, "episode": episode, **record.summary(),
                      **task.results(setup, trial, record)})
-    return write_results(out_dir, rows, config)
+    detection = run_detection(rows)  # the run's AUROC, TPR, FPR against the task's oracle labels
+    return write_results(out_dir, [{**row, **detection} for row in rows], config)
 
 
 def format_summary(summary: dict[str, Any]) -> str:

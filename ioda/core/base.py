@@ -11,10 +11,10 @@ a batch of one.
 **The contract is the public methods.** [`ioda.build`][ioda.core.build.build] and the
 [`IODA`][ioda.core.step.IODA] step call only these:
 
-| plugin   | what ioda calls                                              | declared        |
-| -------- | ------------------------------------------------------------ | --------------- |
-| detector | `fit(X)` (sets `threshold_`), `score(X)`                     | `shares_search` |
-| metric   | `fit(X)`; `embed(X)` if `p` is set, else `pairwise(X, Y)`    | `p`, `fits_history` |
+| plugin | what ioda calls | declared |
+| --- | --- | --- |
+| detector | `fit(X)` (sets `threshold_`), `score(X)` | `shares_search`, `baseline` |
+| metric | `fit(X)`; `embed(X)` if `p` is set, else `pairwise(X, Y)` | `p`, `fits_history` |
 | search | `fit(states, metric)`, `query(X, k)`; `tracker()` if `tracks` | `supported_p`, `exact`, `tracks` |
 
 `predict`, `decision_function` and `distance` come from the base classes, built on
@@ -276,9 +276,15 @@ class Detector(Component):
             `fit_with_search(X, search)`, `score_from_distances(distances)`, and has an
             int `k`, the number of neighbours `score_from_distances` reads. The step
             then queries once for both the score and the projection.
+        baseline: a reference point that ignores the state on purpose (the built-in
+            `never` and `always`, which bracket a leaderboard). The conformance checks
+            that states far from D score higher and are flagged
+            ([ioda.core.checks.detector_checks][]) are not run for it; every other check
+            is. A real detector leaves it False.
     """
 
     shares_search: ClassVar[bool] = False
+    baseline: ClassVar[bool] = False
 
     def __init__(self, quantile: float = 0.99):
         self.quantile = quantile

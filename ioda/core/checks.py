@@ -117,6 +117,10 @@ def detector_checks(detector, *, params: dict | None = None, dim: int = 4,
                     seed: int = 0) -> Iterator[Check]:
     """The named checks of the [`Detector`][ioda.core.base.Detector] contract.
 
+    A detector that declares `baseline` (it ignores the state on purpose, as `never`
+    and `always` do) is not given `check_far_states_score_higher` and
+    `check_far_states_flagged`; it gets every other check.
+
     Args:
         detector: a detector class (built with its `test_params`) or unfitted instance.
         params: constructor arguments that override those.
@@ -242,10 +246,11 @@ def detector_checks(detector, *, params: dict | None = None, dim: int = 4,
 
     checks = [check_name, check_clone, check_unfitted_score_raises, check_fit_returns_self,
               check_threshold, check_score_shape, check_predict, check_decision_function,
-              check_single_state, check_scores_one_state_at_a_time, check_far_states_score_higher,
-              check_far_states_flagged,
-              check_fit_idempotent, check_nan_refused, check_wrong_dimension_refused,
-              check_one_row_history_refused]
+              check_single_state, check_scores_one_state_at_a_time]
+    if not cls.baseline:  # never/always ignore the state on purpose: nothing to rank far states by
+        checks += [check_far_states_score_higher, check_far_states_flagged]
+    checks += [check_fit_idempotent, check_nan_refused, check_wrong_dimension_refused,
+               check_one_row_history_refused]
     if cls.shares_search:
         checks.append(check_shared_search_scores_match)
     for fn in checks:

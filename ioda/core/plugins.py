@@ -13,6 +13,7 @@ from ioda.core.task import Task
 from ioda.core.validation import IODAError
 
 DEFAULT_PLUGINS = (
+    "ioda.plugins.detectors.baselines",
     "ioda.plugins.detectors.deep_svdd",
     "ioda.plugins.detectors.iforest",
     "ioda.plugins.detectors.knn",

@@ -13,6 +13,7 @@ from ioda.core.files import atomic_write
 from ioda.core.plugins import registry
 from ioda.report.collect import collect
 from ioda.report.report import write_report
+from ioda.report.study import is_study, write_study_report
 
 COLLECTED_CSV = "results.csv"
 
@@ -31,10 +32,14 @@ def main(argv: list[str] | None = None) -> int:
         description="Collect every job's results under a run or sweep directory into one tidy "
                     "CSV and write a Markdown report with statistics and plots. Given a CSV "
                     "written by an earlier ioda-report, rebuild the report from it alone.")
-    parser.add_argument("source", type=Path, help="a run or sweep directory, or a collected CSV")
+    parser.add_argument("source", type=Path,
+                        help="a run or sweep directory, a study folder, or a collected CSV")
     parser.add_argument("--out", type=Path, default=None,
                         help="where to write the report (default: SOURCE/report, or beside the CSV)")
     args = parser.parse_args(argv)
+    if args.source.is_dir() and is_study(args.source):  # ioda-play +study=...: Figs. 3, 4, 6
+        print(f"study report in {write_study_report(args.source, args.out)}")
+        return 0
     if args.source.is_file():
         frame = pd.read_csv(args.source)
         out = args.out or args.source.parent

@@ -15,6 +15,9 @@ import pandas as pd  # noqa: E402
 
 from ioda.core.files import atomic_path, atomic_write  # noqa: E402
 from ioda.core.plugins import registry  # noqa: E402
+from ioda.report.aggregate import nested_mean_ci  # noqa: E402
+from ioda.report.leaderboard import REPLICATE  # noqa: E402
+from ioda.report.leaderboard import section as leaderboard_section  # noqa: E402
 from ioda.report.stats import compare, correlation, mean_ci  # noqa: E402
 
 
@@ -27,8 +30,7 @@ class TaskMetrics:
     lower_is_better: bool
     overhead: str = "ioda_ms_per_step"
     deviation: str = "expectation_deviation"
-
-
+    circular_deviation: str = "nn_expectation_deviation"
 
 
 def task_metrics(task: str) -> tuple[TaskMetrics, list[str]] | None:
@@ -65,24 +67,53 @@ def _settings(frame: pd.DataFrame, setting: list[str]):
         yield ", ".join(f"{k}={v}" for k, v in zip(keys, values, strict=True)), group
 
 
+def replicated(frame: pd.DataFrame) -> bool:
+    """Whether the rows come from several independently trained policies (policy seeds)."""
+    return REPLICATE in frame and frame[REPLICATE].nunique(dropna=True) > 1
+
+
+def _mean_ci(group: pd.DataFrame, column: str) -> tuple[float, float]:
+    """Mean ± 95% CI: across policy seeds (episodes nested inside) when there are several."""
+    if replicated(group):
+        mean, half, _ = nested_mean_ci(group[column], group[REPLICATE])
+        return mean, half
+    return mean_ci(group[column])
+
+
 def combination_table(frame: pd.DataFrame, spec: TaskMetrics) -> str:
-    """Markdown table: mean ± 95% CI of main metric, time on task, overhead per combination."""
-    lines = [f"| combination | trials | {spec.main} | {spec.time} | {spec.overhead} | "
-             f"{spec.deviation} |", "| --- | --- | --- | --- | --- | --- |"]
+    """Markdown table: mean ± 95% CI of main metric, time on task, overhead per combination.
+
+    With several policy seeds, each seed's episodes are averaged first and the CI is
+    across seeds.
+    """
+    columns = [spec.main, *(["success"] if "success" in frame and spec.main != "success" else []),
+               spec.time, spec.overhead, spec.deviation]
+    lines = ["| combination | trials | seeds | " + " | ".join(columns) + " |",
+             "| --- | --- | --- | " + " | ".join("---" for _ in columns) + " |"]
     for name, group in frame.groupby("label", sort=True):
-        cells = [_fmt(*mean_ci(group[c])) if c in group else "n/a"
-                 for c in (spec.main, spec.time, spec.overhead, spec.deviation)]
-        lines.append(f"| {name} | {len(group)} | " + " | ".join(cells) + " |")
+        cells = [_fmt(*_mean_ci(group, c)) if c in group else "n/a" for c in columns]
+        seeds = group[REPLICATE].nunique() if REPLICATE in group else 1
+        lines.append(f"| {name} | {len(group)} | {seeds} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
+def _units(group: pd.DataFrame, column: str) -> pd.Series:
+    """The independent units of a test: per-seed means when there are several seeds."""
+    if replicated(group):
+        return group.groupby(REPLICATE)[column].mean()
+    return group[column]
+
+
 def comparison_table(frame: pd.DataFrame, spec: TaskMetrics) -> str:
-    """Markdown table of every pair of combinations: t-test p-value and JZS BF10."""
+    """Markdown table of every pair of combinations: t-test p-value and JZS BF10.
+
+    With several policy seeds the test compares per-seed means (n = seeds), not episodes.
+    """
     lines = [f"| A | B | mean {spec.main} A | mean B | t | p | BF10 |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     groups = dict(tuple(frame.groupby("label", sort=True)))
     for a, b in itertools.combinations(groups, 2):
-        c = compare(groups[a][spec.main], groups[b][spec.main])
+        c = compare(_units(groups[a], spec.main), _units(groups[b], spec.main))
         lines.append(f"| {a} | {b} | {c.mean_a:.3g} | {c.mean_b:.3g} | {c.t:.3g} | "
                      f"{c.p:.3g} | {c.bf10:.3g} |")
     return "\n".join(lines)
@@ -135,10 +166,12 @@ def write_report(frame: pd.DataFrame, out_dir: str | Path,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    across = ("across policy seeds (each seed's episodes averaged first)" if replicated(frame)
+              else "across episodes")
     parts = ["# ioda report", "",
              f"{len(frame)} rows from {frame['job'].nunique()} job(s). Means with 95% "
-             "confidence intervals; independent-samples t-tests with JZS Bayes factors "
-             "(Cauchy prior, r = 1/sqrt(2)), as in the paper.", ""]
+             f"confidence intervals {across}; independent-samples t-tests with JZS Bayes "
+             "factors (Cauchy prior, r = 1/sqrt(2)), as in the paper.", ""]
     if skipped:
         parts += ["## Unreadable jobs (left out)", "", *[f"- {line}" for line in skipped], ""]
     if "error" in frame:
@@ -161,6 +194,7 @@ def write_report(frame: pd.DataFrame, out_dir: str | Path,
         parts += [f"## {task}", ""]
         for picture in (figures or {}).get(task, []):
             parts += [f"![{task}: {Path(picture).stem}]({Path(picture).name})", ""]
+        parts += leaderboard_section(task_frame, task, spec.main, out)
         for setting, group in _settings(task_frame, held_fixed):
             slug = _slug(f"{task}_{setting}")
             parts += [f"### {setting}", "", combination_table(group, spec), ""]
@@ -170,7 +204,12 @@ def write_report(frame: pd.DataFrame, out_dir: str | Path,
             if spec.deviation in group:
                 r, p, n = correlation(group[spec.deviation], group[spec.main])
                 parts += [f"Correlation of expectation deviation with {spec.main} (H3): "
-                          f"Pearson r = {r:.3g}, p = {p:.3g}, n = {n}.", ""]
+                          f"Pearson r = {r:.3g}, p = {p:.3g}, n = {n}."]
+                if spec.circular_deviation in group:
+                    r, p, n = correlation(group[spec.circular_deviation], group[spec.main])
+                    parts += [f"With the nearest-neighbour W that IODA projects with "
+                              f"(circular): r = {r:.3g}, p = {p:.3g}, n = {n}."]
+                parts.append("")
                 scatter_plot(group, spec, setting, out / f"{slug}_h3.png")
                 parts += [f"![H3 {setting}]({slug}_h3.png)", ""]
             for column in (spec.main, spec.time):

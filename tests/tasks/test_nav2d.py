@@ -9,14 +9,15 @@ from gymnasium.utils.env_checker import check_env
 
 import ioda
 from ioda.core.policy_files import load_sac_actor
-from ioda.tasks.nav2d import ENV_ID, VARIANTS, history_path, policy_path
+from ioda.tasks.nav2d import ENV_ID, POLICY_SEEDS, VARIANTS, history_path, policy_path
 from ioda.tasks.nav2d.env import Nav2DEnv
-from ioda.tasks.nav2d.task import PARTITION, Nav2D, Nav2DSetup, user_effect
+from ioda.tasks.nav2d.history import ROLLOUTS
+from ioda.tasks.nav2d.task import PARTITION, Nav2D, Nav2DSetup, layout_extras, user_effect
 from ioda.tasks.nav2d.users import XPositionUser, sample_subgoals
 
 
 def zero_policy(obs):
-    return np.zeros(2)
+    return np.zeros((*np.shape(obs)[:-1], 2))
 
 
 @pytest.fixture(scope="module")
@@ -104,15 +105,19 @@ def test_sample_subgoals_outside_workspace_alternating_sides():
         sample_subgoals(np.random.default_rng(0), env, n=5)
 
 
-def episode_of(env, controller, user, max_steps, start, seed=None, expectation=None):
+def episode_of(env, controller, user, max_steps, start, seed=None, expectation=None, history=None):
     """One nav2d episode through the task plugin's trial and results, from ``start``."""
-    setup = Nav2DSetup(env=env, policy=controller.policy, history=None, partition=PARTITION,
-                       max_steps=max_steps, expectation=expectation)
+    from scipy.spatial import cKDTree
+
+    history = history or ioda.History(np.array([[0.0, 0.0, 0.0, 1.0], [0.0, 0.05, 0.0, 1.0]]))
+    setup = Nav2DSetup(env=env, policy=controller.policy, history=history, partition=PARTITION,
+                       max_steps=max_steps, expectation=expectation,
+                       nearest=cKDTree(history.states))
     layout = sample_subgoals(np.random.default_rng(0), env, n=len(user.subgoals))
     layout = type(layout)(start=np.asarray(start, float), goal=user.goal, subgoals=user.subgoals)
     task = Nav2D()
     trial = task.trial(setup, lambda **kw: user, np.random.default_rng(0), seed=0, episode=0)
-    trial.extras["layout"] = layout
+    trial.extras.update(layout_extras(layout, user.radius, env))
     trial.reset_options = {"goal": user.goal, "start": layout.start}
     record = ioda.run_episode(ioda.PartitionedControl(env, controller), user, max_steps,
                               seed=seed, options=trial.reset_options, expectation=expectation,
@@ -158,14 +163,19 @@ def test_user_noise_perturbs_command():
 # -- shipped artefacts, episodes, expectation ----------------------------------------
 
 
+@pytest.mark.parametrize("seed", POLICY_SEEDS)
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_shipped_history_matches_env(variant):
-    history = ioda.History.load(history_path(variant))
+def test_shipped_history_matches_env(variant, seed):
+    history = ioda.History.load(history_path(variant, seed))
     env = Nav2DEnv(variant)
     assert history.dim == env.observation_space.shape[0]
-    assert history.n_episodes == 1000
+    assert history.n_episodes == ROLLOUTS
     assert history.next_states is not None and history.actions.shape == (len(history), 2)
-    assert all(env.in_workspace(s) for s in history.states[::97])
+    inside = np.mean([env.in_workspace(s) for s in history.states])
+    assert inside > 0.99  # the user watched the task done inside the workspace
+    last = np.r_[np.flatnonzero(np.diff(history.episode_ids)), len(history) - 1]
+    reached = np.linalg.norm(history.next_states[last, :2] - history.next_states[last, 2:], axis=1)
+    assert np.all(reached <= env.goal_radius)  # every watched rollout reached its goal
 
 
 def test_expectation_matches_history_on_its_own_states(shipped):
@@ -191,7 +201,7 @@ def test_run_episode_under_each_condition(shipped, condition):
     layout = sample_subgoals(np.random.default_rng(3), env)
     user = XPositionUser(layout.subgoals, layout.goal, gain=20.0)
     out = episode_of(env, controller, user, 60, start=layout.start, seed=0,
-                     expectation=ioda.UserExpectation(history, user_effect(env)))
+                     expectation=ioda.UserExpectation(history, user_effect(env)), history=history)
     assert 1 <= out["steps"] <= 60 and out["trajectory"].shape == (out["steps"] + 1, 2)
     assert out["n_subgoals"] == 2 and 0 <= out["subgoals_reached"] <= 2
     assert np.isfinite(out["expectation_deviation"])
@@ -209,8 +219,8 @@ def test_train_writes_loadable_zip(tmp_path):
     from ioda.tasks.nav2d.train import train
 
     out = tmp_path / "p.zip"
-    summary = train("return", steps=300, seed=0, out=out, eval_freq=150, eval_episodes=2,
-                    env_kwargs={"max_steps": 30})
+    summary = train("return", 0, out, steps=300, eval_freq=150, eval_episodes=2,
+                    env_kwargs={"max_steps": 30}, progress=False)
     model = SAC.load(out, device="cpu")
     assert model.predict(np.zeros(4, dtype=np.float32), deterministic=True)[0].shape == (2,)
     assert 0.0 <= summary["best_success"] <= 1.0 and summary["best_step"] in (150, 300)

@@ -28,9 +28,10 @@ def run(env: PourEnv, action, n: int) -> dict:
     return info
 
 
-def pour_over_middle_bin(direction: float, n_beads: int = 60) -> tuple[PourEnv, dict]:
+def pour_over_middle_bin(direction: float, n_beads: int = 60,
+                         freeze: bool = True) -> tuple[PourEnv, dict]:
     """Hold the cup over bin 2 (x = 0), roll it fully over, and let the beads settle."""
-    env = PourEnv(n_beads=n_beads, task="bed", max_steps=1000)
+    env = PourEnv(n_beads=n_beads, task="bed", max_steps=1000, freeze_settled=freeze)
     env.reset(seed=0, options={"start": (0.0, 0.0, 0.3), "goal": (0.5, 0.0, 0.3)})
     run(env, (0, 0, 0, direction), 40)  # 2 s at 1.5 rad/s: past 150 deg
     return env, run(env, (0, 0, 0, 0), 30)  # 1.5 s to settle
@@ -96,21 +97,41 @@ def test_targets_ramp_without_overshoot():
     env = PourEnv()
     env.reset(seed=0, options={"start": BED_START, "goal": BED_GOAL})
     speeds = [run(env, (0.6, 0, 0, 0), 1)["peak_speed"] for _ in range(10)]
-    assert max(speeds) <= 0.3 + 1e-3  # 0.6 * 0.5 m/s, approached from below
-    assert speeds[-1] > 0.29
-    assert np.all(np.diff(speeds) >= -1e-4)  # a monotone ramp, no saw-tooth
+    assert max(speeds) <= 0.06 + 1e-4  # 0.6 * 0.1 m/s, approached from below
+    assert speeds[-1] > 0.058
+    assert np.all(np.diff(speeds) >= -1e-5)  # a monotone ramp, no saw-tooth
 
 
 def test_spill_rule_on_roll_and_speed():
     env = PourEnv(task="bed")
     env.reset(seed=0, options={"start": (*BED_START, np.radians(35))})
     _, reward, _, _, info = env.step(np.zeros(4, dtype=np.float32))
-    assert info["spill_rule"] and reward < -1.1
+    assert info["spill_rule"] and reward < -1.09
     env.reset(seed=0)
     info = run(env, (1, 0, 0, 0), 6)
-    assert info["spill_rule"] and info["peak_speed"] > 0.4
+    assert info["spill_rule"] and info["peak_speed"] > 0.075
     env.reset(seed=0)
     assert not run(env, (0.7, 0, 0, 0), 6)["spill_rule"]
+
+
+def test_reward_is_progress_minus_step_cost():
+    env = PourEnv(task="bed")
+    env.reset(seed=0)
+    run(env, (0.7, 0, 0, 0), 10)  # up to speed: 0.07 m/s toward the goal
+    _, toward, _, _, _ = env.step(np.array([0.7, 0, 0, 0], dtype=np.float32))
+    assert toward == pytest.approx(0.7 - 0.1, abs=0.02)
+    for _ in range(10):
+        _, away, _, _, _ = env.step(np.array([-0.7, 0, 0, 0], dtype=np.float32))
+    assert away == pytest.approx(-0.7 - 0.1, abs=0.02)
+
+
+def test_start_roll_is_bounded_and_level_when_asked():
+    level = PourEnv(start_roll_deg=0.0)
+    assert all(level.reset(seed=s)[0][3] == 0.0 for s in range(3))
+    rolls = [PourEnv().reset(seed=s)[0][3] for s in range(20)]
+    assert 0 < np.abs(rolls).max() <= np.radians(10) + 1e-6
+    with pytest.raises(ValueError, match="start_roll_deg=40"):
+        PourEnv(start_roll_deg=40)
 
 
 def test_reaching_goal_terminates_with_bonus():
@@ -124,8 +145,8 @@ def test_level_carry_keeps_beads_in_cup():
     env = PourEnv(n_beads=200, task="bed")
     _, info = env.reset(seed=0)
     assert info["beads_in_cup"] == 200
-    info = run(env, (0.8, 0, 0, 0), 20)  # 0.4 m/s along x for 1 s
-    assert info["cup_pos"][0] > -0.2
+    info = run(env, (0.7, 0, 0, 0), 40)  # 0.07 m/s along x for 2 s
+    assert info["cup_pos"][0] > -0.38
     info = run(env, (0, 0, 0, 0), 10)  # and stop
     assert info["beads_in_cup"] == 200
     assert info["beads_lost"] == 0 and not info["spilling"]
@@ -143,6 +164,16 @@ def test_scales_agree_with_counted_mass():
     _, info = pour_over_middle_bin(1.0)
     assert info["bin_mass_g"][2] > 50
     np.testing.assert_allclose(info["scale_g"], info["bin_mass_g"], atol=6.0, rtol=0.05)
+
+
+def test_beads_at_rest_are_frozen_and_still_weighed():
+    (live, _), (fast, _) = (pour_over_middle_bin(1.0, 40, freeze) for freeze in (False, True))
+    infos = [run(env, (0, 0, 0, 0), 20) for env in (live, fast)]
+    assert live.n_frozen == 0 and fast.n_frozen >= 30
+    np.testing.assert_array_equal(infos[0]["bin_mass_g"], infos[1]["bin_mass_g"])
+    np.testing.assert_allclose(infos[1]["scale_g"], infos[1]["bin_mass_g"], atol=6.0, rtol=0.05)
+    fast.reset(seed=0)
+    assert fast.n_frozen == 0 and (fast.model.geom_contype[fast._bead_geoms] == 1).all()
 
 
 def test_spilling_flag_during_pour():
@@ -195,14 +226,31 @@ def test_nan_state_ends_episode_without_crashing():
     assert np.isfinite(obs).all() and "error" not in info
 
 
-def test_shipped_policy_carries_bed_without_beads():
-    from ioda.tasks.pour.train import load_carry_policy, run_episode
+@pytest.mark.parametrize("seed", pour.POLICY_SEEDS)
+def test_shipped_policies_carry_the_bed_at_the_study_pace(seed):
+    from ioda.core.policy_files import load_sac_actor
+    from ioda.tasks.pour.train import run_episode
 
-    assert pour.CARRY_POLICY.is_file()
-    res = run_episode(load_carry_policy(), PourEnv(n_beads=0, task="bed"), seed=0)
-    assert res["success"]
-    assert res["spill_steps"] == 0
+    policy = load_sac_actor(pour.policy_path(seed))
+    res = run_episode(SB3Like(policy), PourEnv(n_beads=0, task="bed"), seed=0)
+    assert res["success"] and res["spill_steps"] == 0
+    assert 10.0 <= res["steps"] * 0.05 <= 20.0  # the pace the issue asks for
     assert np.linalg.norm(res["final_info"]["cup_pos"] - np.array(BED_GOAL)) < 0.05
+
+
+def test_unknown_policy_seed_names_the_shipped_ones():
+    with pytest.raises(ValueError, match="task.policy_seed=7 has no shipped policy; shipped seeds: 0, 1, 2"):
+        pour.policy_path(7)
+
+
+class SB3Like:
+    """A numpy actor with SB3's ``predict`` signature."""
+
+    def __init__(self, actor):
+        self.actor = actor
+
+    def predict(self, obs, deterministic=True):
+        return self.actor(obs), None
 
 
 @pytest.mark.slow
@@ -254,6 +302,24 @@ def test_render_frame_and_gif(tmp_path):
         )
         if proc.returncode == 0 and "OK" in proc.stdout:
             assert gif.stat().st_size > 0
+            return
+        errors.append(f"{backend}: {proc.stderr.strip().splitlines()[-1:]}")
+    pytest.skip(f"no offscreen GL backend available ({'; '.join(errors)})")
+
+
+def test_video_command_films_a_trial(tmp_path):
+    gif = tmp_path / "rl.gif"
+    errors = []
+    for backend in ("egl", "osmesa"):
+        env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
+        proc = subprocess.run(
+            [sys.executable, "-m", "ioda.tasks.pour.video", "condition=rl", "task.n_beads=4",
+             "task.max_steps=6", "task.settle_s=0.1", f"cache_dir={tmp_path / 'cache'}",
+             "--out", str(gif), "--every", "2", "--width", "64", "--height", "48"],
+            env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
+        if proc.returncode == 0:
+            # The reset, every 2nd of 6 trial steps and of the 2 settling steps: 5 frames.
+            assert "5 frames" in proc.stdout and gif.stat().st_size > 0
             return
         errors.append(f"{backend}: {proc.stderr.strip().splitlines()[-1:]}")
     pytest.skip(f"no offscreen GL backend available ({'; '.join(errors)})")

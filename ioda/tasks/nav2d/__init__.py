@@ -1,9 +1,11 @@
 """The paper's 2D navigation example (Simulation Example, Fig. 2), as a task plugin.
 
-Shipped with the package: SAC policies for both variants under ``policies/`` and 1000
-rollouts of each under ``histories/`` (the history D the simulated user has watched). The
-env is registered with gymnasium as ``ioda/Nav2D-v0``. Registering the task imports
-nothing heavy: the task's module loads the policy only in ``setup``.
+Shipped with the package: five SAC policies per variant under ``policies/`` (training
+seeds 0-4, one training setup: see [ioda.tasks.nav2d.train][]) and, under
+``histories/``, 500 rollouts of each (the history D the simulated user has watched:
+it comes from the policy the run uses). ``task.policy_seed`` selects one. The env is
+registered with gymnasium as ``ioda/Nav2D-v0``. Registering the task imports nothing
+heavy: the task's module loads the policy only in ``setup``.
 """
 
 from __future__ import annotations
@@ -23,21 +25,27 @@ if ENV_ID not in gymnasium.registry:
     gymnasium.register(id=ENV_ID, entry_point="ioda.tasks.nav2d.env:Nav2DEnv")
 
 
-def policy_path(variant: str) -> Path:
-    """The shipped SAC policy zip of ``variant``."""
-    _check_variant(variant)
-    return PACKAGE_DIR / "policies" / f"{variant}.zip"
+POLICY_SEEDS = (0, 1, 2, 3, 4)
 
 
-def history_path(variant: str) -> Path:
-    """The shipped history ``.npz`` of ``variant``."""
-    _check_variant(variant)
-    return PACKAGE_DIR / "histories" / f"{variant}.npz"
+def policy_path(variant: str, seed: int = 0) -> Path:
+    """The shipped SAC policy zip of ``variant`` trained with ``seed``."""
+    _check(variant, seed)
+    return PACKAGE_DIR / "policies" / f"{variant}_seed{seed}.zip"
 
 
-def _check_variant(variant: str) -> None:
+def history_path(variant: str, seed: int = 0) -> Path:
+    """The shipped history ``.npz``: rollouts of the policy of ``variant`` and ``seed``."""
+    _check(variant, seed)
+    return PACKAGE_DIR / "histories" / f"{variant}_seed{seed}.npz"
+
+
+def _check(variant: str, seed: int) -> None:
     if variant not in VARIANTS:
         raise IODAError(f"unknown nav2d variant {variant!r}; available: {', '.join(VARIANTS)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise IODAError(f"a policy seed must be an integer >= 0, got {seed!r}; shipped: "
+                        f"{', '.join(map(str, POLICY_SEEDS))}")
 
 
 @hookimpl
@@ -47,4 +55,4 @@ def register_tasks():
     return [Nav2D]
 
 
-__all__ = ["ENV_ID", "VARIANTS", "history_path", "policy_path"]
+__all__ = ["ENV_ID", "POLICY_SEEDS", "VARIANTS", "history_path", "policy_path"]

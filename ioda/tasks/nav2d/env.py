@@ -45,6 +45,8 @@ class Nav2DEnv(gym.Env):
         y_penalty: reward lost per unit of ``|a_y|`` outside the workspace (``return``).
         goal_bonus: reward for reaching the goal.
         step_cost: reward lost every step (keeps the policy from hovering near the goal).
+        leave_terminates: leaving the workspace ends the episode (after its penalty), so
+            training never visits the plane outside it.
         render_mode: ``None`` or ``rgb_array``.
 
     Example:
@@ -60,7 +62,8 @@ class Nav2DEnv(gym.Env):
                  plane: float = 3.0, max_speed: float = 0.05, goal_radius: float = 0.1,
                  max_steps: int = 200, start_outside_prob: float | None = None,
                  leave_penalty: float = 1.0, y_penalty: float = 2.0, goal_bonus: float = 5.0,
-                 step_cost: float = 0.25, render_mode: str | None = None):
+                 step_cost: float = 0.25, leave_terminates: bool = False,
+                 render_mode: str | None = None):
         if variant not in VARIANTS:
             raise IODAError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
         wx, wy = (float(w) for w in workspace)
@@ -87,6 +90,7 @@ class Nav2DEnv(gym.Env):
         self.y_penalty = float(y_penalty)
         self.goal_bonus = float(goal_bonus)
         self.step_cost = float(step_cost)
+        self.leave_terminates = bool(leave_terminates)
         self.render_mode = render_mode
         self.observation_space = gym.spaces.Box(-self.plane, self.plane, shape=(4,),
                                                 dtype=np.float32)
@@ -153,13 +157,15 @@ class Nav2DEnv(gym.Env):
         self._steps += 1
         d = float(np.linalg.norm(self._pos - self._goal))
         reward = (d_prev - d) / self.max_speed - self.step_cost
-        if not self.in_workspace(self._pos):
+        outside = not self.in_workspace(self._pos)
+        if outside:
             reward -= self.leave_penalty
             if self.variant == "return":
                 reward -= self.y_penalty * abs(a[1])
         terminated = d <= self.goal_radius
         if terminated:
             reward += self.goal_bonus
+        terminated = terminated or (outside and self.leave_terminates)
         truncated = not terminated and self._steps >= self.max_steps
         return self._obs(), float(reward), terminated, truncated, self._info()
 

@@ -47,31 +47,37 @@ def draw_panel(ax, env: Nav2DEnv, episodes: list[dict], title: str) -> None:
     ax.tick_params(labelsize=7)
 
 
-def plot_fig2(jobs: dict[tuple[str, str], Path], path: str | Path, episodes: int = 3) -> Path:
+def plot_fig2(jobs: dict[tuple[str, str], Path], path: str | Path, episodes: int = 3,
+              title: str = "", plane: float = 3.0) -> Path:
     """A grid of panels, variants in rows and conditions in columns, saved as PNG.
 
     Args:
-        jobs: ``{(variant, condition): job_dir}``.
+        jobs: ``{(variant, column label): job_dir}``; a label is a condition (``rl``,
+            ``stop``, ``ioda``) or ``ioda/<detector>``.
         path: where to write the picture.
         episodes: how many episodes to draw per panel.
+        title: a line added to the figure's title (the level, say).
+        plane: half-width of the plane drawn (the level's).
     """
     variants = sorted({v for v, _ in jobs})
-    conditions = [c for c in ("ioda", "rl", "stop") if any(c == k for _, k in jobs)]
-    fig, axes = plt.subplots(len(variants), len(conditions), squeeze=False,
-                             figsize=(3.2 * len(conditions), 3.8 * len(variants)))
+    present = {k for _, k in jobs}
+    labels = [k for k in ("ioda", "rl", "stop") if k in present] + sorted(
+        present - {"ioda", "rl", "stop"})
+    fig, axes = plt.subplots(len(variants), len(labels), squeeze=False,
+                             figsize=(3.2 * len(labels), 3.8 * len(variants)))
     for r, variant in enumerate(variants):
-        env = Nav2DEnv(variant)
-        for c, condition in enumerate(conditions):
-            job = jobs.get((variant, condition))
+        env = Nav2DEnv(variant, plane=plane)
+        for c, label in enumerate(labels):
+            job = jobs.get((variant, label))
             ax = axes[r][c]
             if job is None:
                 ax.axis("off")
                 continue
             eps = load_episodes(job, episodes)
             rate = np.mean([e["success"] for e in load_episodes(job, 10**9)])
-            draw_panel(ax, env, eps, f"{variant}: {condition} (success {rate:.0%})")
+            draw_panel(ax, env, eps, f"{variant}: {label} (success {rate:.0%})")
     fig.suptitle("nav2d (paper Fig. 2): user steers x to the subgoals, policy drives y;\n"
-                 "grey = workspace, black = success, red = failure", fontsize=9)
+                 f"grey = workspace, black = success, red = failure{title}", fontsize=9)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
@@ -79,18 +85,41 @@ def plot_fig2(jobs: dict[tuple[str, str], Path], path: str | Path, episodes: int
     return Path(path)
 
 
-def plot_sweep(frame: pd.DataFrame, root: str | Path, path: str | Path) -> Path | None:
-    """Fig. 2 from a collected sweep: the first job of each (variant, condition) under ``root``.
+def _column(row) -> str:
+    return f"ioda/{row.detector}" if row.condition == "ioda" else str(row.condition)
 
+
+def plot_sweep(frame: pd.DataFrame, root: str | Path, path: str | Path,
+               max_columns: int = 6) -> Path | None:
+    """Fig. 2 from a collected sweep: one job per (variant, condition or detector).
+
+    With several levels, the hardest in the sweep is drawn (the last of
+    [LEVELS][ioda.tasks.nav2d.levels.LEVELS], ``far`` when present); with several
+    policy seeds, the lowest.
     Returns None when no nav2d job of the sweep kept its trajectories.
     """
+    from ioda.tasks.nav2d.levels import LEVELS
+
+    rows = frame[frame["task"] == "nav2d"]
+    if "error" in rows:
+        rows = rows[rows["error"].isna() | (rows["error"].astype(str) == "")]
+    title, plane = "", 3.0
+    if "level" in rows and rows["level"].notna().any():
+        present = [lvl for lvl in LEVELS if lvl in set(rows["level"])]
+        if present:
+            rows = rows[rows["level"] == present[-1]]
+            title, plane = f"; level {present[-1]}", LEVELS[present[-1]].plane
+    if "policy_seed" in rows and rows["policy_seed"].notna().any():
+        rows = rows[rows["policy_seed"] == rows["policy_seed"].min()]
     jobs: dict[tuple[str, str], Path] = {}
-    rows = frame[frame["task"] == "nav2d"].sort_values("job")
-    for row in rows.itertuples():
+    multiple = rows[rows["condition"] == "ioda"]["detector"].nunique() > 1 if "detector" in rows \
+        else False
+    for row in rows.sort_values("job").itertuples():
         job = Path(root) / row.job
-        if (job / ARRAYS_NPZ).exists():
-            jobs.setdefault((row.variant, row.condition), job)
-    return plot_fig2(jobs, path) if jobs else None
+        label = _column(row) if multiple else str(row.condition)
+        if (job / ARRAYS_NPZ).exists() and len({k for _, k in jobs} | {label}) <= max_columns:
+            jobs.setdefault((row.variant, label), job)
+    return plot_fig2(jobs, path, title=title, plane=plane) if jobs else None
 
 
 def report_figures(frame: pd.DataFrame, root: str | Path, out_dir: str | Path) -> Path | None:

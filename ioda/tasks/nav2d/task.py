@@ -3,6 +3,18 @@
 The user drives vx (action axis 0) toward subgoals outside the workspace and then the
 goal; the SAC policy drives vy. STOP holds vy at zero while the robot is outside the
 workspace. An episode succeeds when the robot reaches the goal after every subgoal.
+
+A run picks a severity level ([ioda.tasks.nav2d.levels][]) and one of the shipped
+policies (``task.policy_seed``), with the history D of that policy's own rollouts. Each
+episode reports binary success and the continuous score of [ioda.tasks.nav2d.score][],
+which rankings use; each step gets two oracle labels, against which the detector's
+score is measured ([ioda.core.detection][]):
+
+- ``oracle_outside``: the robot is outside the workspace, where the policy was never
+  shown what to do;
+- ``oracle_behaviour``: the policy's y command at the real state differs by more than
+  ``task.behaviour_tolerance`` from its command at the nearest state of D (L1, exact):
+  projecting the state would change what the robot does.
 """
 
 from __future__ import annotations
@@ -13,7 +25,9 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from ioda.core.dynamics import PhaseExpectation
 from ioda.core.episode import Episode
 from ioda.core.expectation import UserExpectation
 from ioda.core.inputs import load_history, require_file
@@ -23,16 +37,35 @@ from ioda.core.task import Task, TaskSetup, Trial
 from ioda.core.validation import IODAError
 from ioda.tasks.nav2d import VARIANTS, history_path, policy_path
 from ioda.tasks.nav2d.env import Nav2DEnv
-from ioda.tasks.nav2d.users import XPositionUser, sample_subgoals
+from ioda.tasks.nav2d.levels import Level, get_level
+from ioda.tasks.nav2d.score import optimal_steps, progress, score
+from ioda.tasks.nav2d.users import Layout, XPositionUser, sample_subgoals
 
 PARTITION = Partition(user_axes=[0], action_dim=2)  # the user drives vx, the policy vy
 
 
 @dataclass
 class Nav2DSetup(TaskSetup):
-    """A nav2d run: the shared parts, and how many subgoals each episode has."""
+    """A nav2d run: the shared parts, the level's layout, and what labels each step.
+
+    Attributes:
+        n_subgoals: subgoals per episode.
+        margin: range of a subgoal's distance beyond the workspace's x-edge.
+        level: the level's name.
+        policy_seed: which shipped policy (its training seed); -1 for a given file.
+        behaviour_tolerance: the y-command difference that makes ``oracle_behaviour``.
+        nearest: exact L1 index of D's states, for ``oracle_behaviour``.
+        nn_expectation: the nearest-neighbour W of [ioda.core.expectation][], reported
+            beside the independent one for comparison.
+    """
 
     n_subgoals: int = 2
+    margin: tuple[float, float] = (0.2, 0.45)
+    level: str = "near"
+    policy_seed: int = 0
+    behaviour_tolerance: float = 0.25
+    nearest: Any = None
+    nn_expectation: UserExpectation | None = None
 
 
 def user_effect(env: Nav2DEnv) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
@@ -46,55 +79,106 @@ def user_effect(env: Nav2DEnv) -> Callable[[np.ndarray, np.ndarray, np.ndarray],
     return effect
 
 
+def phase(states: np.ndarray) -> np.ndarray:
+    """nav2d's phase of the task: how far the goal still is along y, ``goal_y - y``."""
+    return states[:, 3:4] - states[:, 1:2]
+
+
+def _int(cfg, key: str, minimum: int):
+    value = cfg.get(key)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise IODAError(f"task.{key}={value!r} must be an integer >= {minimum} or null")
+    return value
+
+
+def _margin(value, level: Level) -> tuple[float, float]:
+    if value is None:
+        return level.margin
+    margin = tuple(float(v) for v in value)
+    if len(margin) != 2 or not 0 < margin[0] <= margin[1]:
+        raise IODAError(f"task.subgoal_margin={list(value)!r} must be [low, high] with "
+                        "0 < low <= high (plane units beyond the workspace's edge)")
+    return margin
+
+
 class Nav2D(Task):
     """2D navigation past subgoals outside the workspace (paper, Fig. 2).
 
-    Config (``task.*``): ``variant`` (``leave_penalty`` or ``return``), ``max_steps``,
-    ``n_subgoals``, ``policy`` and ``history`` (files; null = shipped), ``history_rollouts``.
+    Config (``task.*``): ``variant`` (``leave_penalty`` or ``return``), ``level``
+    (``near``, ``mid``, ``sparse``, ``far``), ``policy_seed``, ``max_steps``, and the
+    level's axes, each null for the level's value: ``n_subgoals``, ``subgoal_margin``,
+    ``history_rollouts``; ``policy`` and ``history`` (files; null = shipped);
+    ``behaviour_tolerance``.
     """
 
     name: ClassVar[str] = "nav2d"
-    main_metric: ClassVar[str] = "success"
+    main_metric: ClassVar[str] = "score"
     lower_is_better: ClassVar[bool] = False
     time_metric: ClassVar[str] = "steps"
-    settings: ClassVar[tuple[str, ...]] = ("variant",)
+    settings: ClassVar[tuple[str, ...]] = ("variant", "level")
     default_user: ClassVar[str] = "x_position"
     conf_dir: ClassVar[Path] = Path(__file__).parent / "conf"
     columns: ClassVar[dict[str, str]] = {
         "variant": "the task variant (leave_penalty: Fig. 2b, return: Fig. 2c)",
+        "level": "the severity level (ioda.tasks.nav2d.levels)",
+        "policy_seed": "the training seed of the policy (-1: a policy file given)",
+        "score": "progress x optimal steps / max(steps, optimal steps), in [0, 1]",
         "success": "the user reached every subgoal, then the goal",
+        "progress": "targets reached plus the part of the way to the next, over targets",
+        "optimal_steps": "steps of the user-only optimum (both axes driven optimally)",
+        "time_ratio": "optimal steps / steps when successful (NaN otherwise)",
         "subgoals_reached": "subgoals reached, in order",
         "n_subgoals": "subgoals in the episode",
         "steps_to_success": "steps taken when successful (NaN otherwise)",
+        "nn_expectation_deviation": "d(W(s), s') with the nearest-neighbour W IODA projects "
+                                    "with (circular; expectation_deviation is independent)",
+        "oracle_outside": "per step: the robot is outside the workspace",
+        "oracle_behaviour": "per step: the policy's y command at s and at its nearest state "
+                            "of D differ by more than behaviour_tolerance",
     }
 
     def setup(self, cfg) -> TaskSetup:
         variant = cfg.variant
         if variant not in VARIANTS:
             raise IODAError(f"unknown nav2d variant {variant!r}; available: {', '.join(VARIANTS)}")
-        env = Nav2DEnv(variant, max_steps=int(cfg.max_steps))
-        default = history_path(variant)
+        level = get_level(cfg.level)
+        seed = _int(cfg, "policy_seed", 0)
+        if seed is None:
+            raise IODAError("task.policy_seed must be an integer >= 0")
+        env = Nav2DEnv(variant, max_steps=int(cfg.max_steps), plane=level.plane)
+        rollouts = _int(cfg, "history_rollouts", 1)
+        default = history_path(variant, seed)
         history = load_history(cfg.history, default, f"python -m ioda.tasks.nav2d.history "
-                               f"--variant {variant} --out {default}", cfg.history_rollouts)
+                               f"--variant {variant} --policy-seed {seed}",
+                               rollouts if rollouts is not None else level.history_rollouts)
         if history.dim != env.observation_space.shape[0]:
             raise IODAError(f"history states have dimension {history.dim}, but nav2d "
                             f"observations have {env.observation_space.shape[0]}")
-        policy_file = require_file(cfg.policy, policy_path(variant), "policy",
+        policy_file = require_file(cfg.policy, policy_path(variant, seed), "policy",
                                    f"python -m ioda.tasks.nav2d.train --variant {variant} "
-                                   f"--out {policy_path(variant)}")
+                                   f"--seed {seed}")
         policy = load_sac_actor(policy_file)  # never unpickles: the zip is untrusted
-        n_subgoals = cfg.n_subgoals
-        if isinstance(n_subgoals, bool) or not isinstance(n_subgoals, int) or n_subgoals < 0:
-            raise IODAError(f"task.n_subgoals={n_subgoals!r} must be an integer >= 0")
-        return Nav2DSetup(env=env, policy=policy, history=history, partition=PARTITION,
-                          max_steps=int(cfg.max_steps), n_subgoals=n_subgoals,
-                          failure=lambda obs: not env.in_workspace(obs),
-                          expectation=UserExpectation(history, user_effect(env)))
+        n_subgoals = _int(cfg, "n_subgoals", 0)
+        tolerance = float(cfg.behaviour_tolerance)
+        if not tolerance > 0:
+            raise IODAError(f"task.behaviour_tolerance={tolerance!r} must be positive")
+        effect = user_effect(env)
+        return Nav2DSetup(
+            env=env, policy=policy, history=history, partition=PARTITION,
+            max_steps=int(cfg.max_steps),
+            n_subgoals=level.n_subgoals if n_subgoals is None else n_subgoals,
+            margin=_margin(cfg.get("subgoal_margin"), level), level=level.name,
+            policy_seed=seed if cfg.policy is None else -1, behaviour_tolerance=tolerance,
+            failure=lambda obs: not env.in_workspace(obs),
+            expectation=PhaseExpectation(history, effect, features=phase),
+            nearest=cKDTree(history.states), nn_expectation=UserExpectation(history, effect))
 
     def trial(self, setup: Nav2DSetup, make_user: Callable[..., XPositionUser],
               rng: np.random.Generator, *, seed: int, episode: int) -> Trial:
         env = setup.env
-        layout = sample_subgoals(rng, env, n=setup.n_subgoals)
+        layout = sample_subgoals(rng, env, n=setup.n_subgoals, margin=setup.margin)
         user = make_user(subgoals=layout.subgoals, goal=layout.goal, rng=rng)
 
         def succeeded(obs, info) -> bool:
@@ -102,22 +186,68 @@ class Nav2D(Task):
 
         return Trial(user=user, reset_seed=int(rng.integers(2**31)),
                      reset_options={"goal": layout.goal, "start": layout.start},
-                     succeeded=succeeded, extras={"layout": layout})
+                     succeeded=succeeded, extras=layout_extras(layout, user.radius, env))
 
-    def results(self, setup: TaskSetup, trial: Trial, episode: Episode) -> dict[str, Any]:
-        layout = trial.extras["layout"]
-        return {
+    def results(self, setup: Nav2DSetup, trial: Trial, episode: Episode) -> dict[str, Any]:
+        layout, extras = trial.extras["layout"], trial.extras
+        path = episode.observations[:, :2].astype(np.float64)
+        reached = trial.user.subgoals_reached + int(episode.success)
+        done = progress(path, extras["targets"], extras["radii"], reached)
+        optimum = extras["optimal_steps"]
+        states = episode.observations[:-1].astype(np.float64)
+        row = {
+            "policy_seed": setup.policy_seed,
+            "score": score(done, episode.steps, optimum),
+            "success": episode.success,
+            "progress": done,
+            "optimal_steps": optimum,
+            "time_ratio": optimum / episode.steps if episode.success else float("nan"),
             "subgoals_reached": trial.user.subgoals_reached,
             "n_subgoals": len(layout.subgoals),
-            "success": episode.success,
             "steps_to_success": float(episode.steps) if episode.success else float("nan"),
-            "trajectory": episode.observations[:, :2].astype(np.float64),
+            "nn_expectation_deviation": _mean_deviation(setup.nn_expectation, episode),
+            "trajectory": path,
             "subgoals": layout.subgoals,
             "goal": layout.goal,
+            "oracle_outside": np.array([not setup.env.in_workspace(s) for s in states], dtype=bool),
+            "oracle_behaviour": self.behaviour_changes(setup, states),
         }
+        return row
+
+    @staticmethod
+    def behaviour_changes(setup: Nav2DSetup, states: np.ndarray) -> np.ndarray:
+        """Per state: the policy's robot-axis command differs at the nearest state of D.
+
+        The difference is the largest over the robot's axes, compared with
+        ``setup.behaviour_tolerance``.
+        """
+        if len(states) == 0:
+            return np.zeros(0, dtype=bool)
+        _, index = setup.nearest.query(states, k=1, p=1)
+        nearest = setup.history.states[index]
+        axes = list(setup.partition.robot_axes)
+        real = np.asarray(setup.policy(states), dtype=np.float64).reshape(len(states), -1)
+        familiar = np.asarray(setup.policy(nearest), dtype=np.float64).reshape(len(states), -1)
+        return np.abs(real[:, axes] - familiar[:, axes]).max(axis=1) > setup.behaviour_tolerance
 
     def report_figures(self, frame, root: Path, out_dir: Path) -> list[Path]:
         from ioda.tasks.nav2d.figures import plot_sweep
 
         drawn = plot_sweep(frame, root, Path(out_dir) / "nav2d_fig2.png")
         return [drawn] if drawn is not None else []
+
+
+def layout_extras(layout: Layout, subgoal_radius: float, env: Nav2DEnv) -> dict[str, Any]:
+    """What ``results`` needs of an episode's layout: its targets, their radii, the optimum."""
+    targets = np.vstack([layout.subgoals, layout.goal[None]])
+    radii = [subgoal_radius] * len(layout.subgoals) + [env.goal_radius]
+    return {"layout": layout, "targets": targets, "radii": radii,
+            "optimal_steps": optimal_steps(layout.start, targets, radii, env.max_speed)}
+
+
+def _mean_deviation(expectation: UserExpectation | None, episode: Episode) -> float:
+    if expectation is None or episode.steps == 0:
+        return float("nan")
+    obs, users = episode.observations, episode.user_actions
+    return float(np.mean([expectation.deviation(obs[t], users[t], obs[t + 1])
+                          for t in range(episode.steps)]))

@@ -1,8 +1,15 @@
-"""Train the Nav2D policy of one variant with SAC, keeping the checkpoint that succeeds most.
+"""Train a nav2d policy with SAC, in the one setup every shipped policy was trained with.
+
+The setup (`SETUP`): SAC with 64x64 networks for 30,000 steps, one gradient step per
+step, 1,000 random steps first, batches of 256, keeping the checkpoint that succeeds
+most on 100 evaluation episodes of the training task (evaluated every 1,500 steps). The variants differ
+only where the paper's do (Fig. 2b, 2c): ``leave_penalty`` starts inside and
+its training episodes end when the robot leaves the workspace, so training never
+visits the plane outside; ``return`` starts outside half the time and pays for y motion
+there. The study behind that choice is [ioda.tasks.nav2d.study_training][].
 
 Example:
-    python -m ioda.tasks.nav2d.train --variant leave_penalty --steps 40000 --seed 0 \
-        --out ioda/tasks/nav2d/policies/leave_penalty.zip
+    python -m ioda.tasks.nav2d.train --variant leave_penalty --seed 0
 """
 
 from __future__ import annotations
@@ -19,28 +26,33 @@ import numpy as np
 import torch
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
 from tqdm.auto import tqdm
 
 from ioda.core.files import atomic_write
 from ioda.core.validation import IODAError
+from ioda.tasks.nav2d import policy_path
 from ioda.tasks.nav2d.env import VARIANTS, Nav2DEnv
 
-# Steps the shipped policies were trained for (each reaches 100% success on its own task).
-DEFAULT_STEPS = {"leave_penalty": 40_000, "return": 60_000}
+SETUP: dict[str, Any] = {"steps": 30_000, "n_envs": 1, "net_arch": (64, 64),
+                         "learning_starts": 1000, "eval_freq": 1500, "eval_episodes": 100}
+"""The training setup of every shipped policy."""
+ENV_KWARGS: dict[str, dict[str, Any]] = {"leave_penalty": {"leave_terminates": True},
+                                         "return": {}}
+"""Per variant, how its training env differs from the task's (the variant's definition)."""
 
 
-def evaluate(model, env: Nav2DEnv, episodes: int, seed: int) -> tuple[float, float]:
-    """Success rate and mean return of the deterministic policy over seeded episodes."""
+def evaluate(policy, env: Nav2DEnv, episodes: int, seed: int) -> tuple[float, float]:
+    """Success rate (the goal reached) and mean return of ``policy(obs) -> action``."""
     successes, returns = 0, []
     for i in range(episodes):
-        obs, _ = env.reset(seed=seed + i)
+        obs, info = env.reset(seed=seed + i)
         total, done = 0.0, False
         while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, _ = env.step(action)
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
             total += reward
             done = terminated or truncated
-        successes += int(terminated)
+        successes += int(info["distance"] <= env.goal_radius)
         returns.append(total)
     return successes / episodes, float(np.mean(returns))
 
@@ -52,25 +64,29 @@ class BestCheckpoint(BaseCallback):
     """
 
     def __init__(self, total: int, out: Path, eval_env: Nav2DEnv, eval_freq: int,
-                 eval_episodes: int, eval_seed: int):
+                 eval_episodes: int, eval_seed: int, progress: bool = True):
         super().__init__()
         self.total, self.out, self.eval_env = total, out, eval_env
         self.eval_freq, self.eval_episodes, self.eval_seed = eval_freq, eval_episodes, eval_seed
         self.best: tuple[float, float] = (-np.inf, -np.inf)
         self.best_step = -1
+        self.next_eval = eval_freq
+        self.progress = progress
         self.bar: tqdm | None = None
 
     def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.total, desc="SAC", unit="step")
+        self.bar = tqdm(total=self.total, desc="SAC", unit="step", disable=not self.progress)
 
     def _on_step(self) -> bool:
-        self.bar.update(1)
-        if self.num_timesteps % self.eval_freq == 0 or self.num_timesteps == self.total:
+        self.bar.update(self.training_env.num_envs)
+        if self.num_timesteps >= self.next_eval or self.num_timesteps >= self.total:
+            self.next_eval += self.eval_freq
             self._evaluate()
         return True
 
     def _evaluate(self) -> None:
-        score = evaluate(self.model, self.eval_env, self.eval_episodes, self.eval_seed)
+        policy = lambda obs: self.model.predict(obs, deterministic=True)[0]  # noqa: E731
+        score = evaluate(policy, self.eval_env, self.eval_episodes, self.eval_seed)
         self.bar.set_postfix(success=f"{score[0]:.2f}", ret=f"{score[1]:.1f}",
                              best=f"{max(self.best[0], score[0]):.2f}")
         if score > self.best:
@@ -83,51 +99,57 @@ class BestCheckpoint(BaseCallback):
         self.bar.close()
 
 
-def train(variant: str, steps: int, seed: int, out: str | os.PathLike, *,
-          eval_freq: int | None = None, eval_episodes: int = 100,
-          net_arch: tuple[int, ...] = (64, 64), env_kwargs: dict[str, Any] | None = None,
-          learning_starts: int = 1000) -> dict[str, Any]:
-    """Train SAC on ``variant`` for ``steps`` steps and write the best checkpoint to ``out``.
+def train(variant: str, seed: int, out: str | os.PathLike, *, steps: int = SETUP["steps"],
+          n_envs: int = SETUP["n_envs"], net_arch: tuple[int, ...] = SETUP["net_arch"],
+          env_kwargs: dict[str, Any] | None = None,
+          learning_starts: int = SETUP["learning_starts"], eval_freq: int = SETUP["eval_freq"],
+          eval_episodes: int = SETUP["eval_episodes"], progress: bool = True) -> dict[str, Any]:
+    """Train SAC on ``variant`` and write the best checkpoint to ``out``.
+
+    The defaults are the shipped policies' setup (`SETUP`, `ENV_KWARGS`).
 
     Args:
         variant: ``leave_penalty`` or ``return``.
-        steps: environment steps of training.
         seed: seeds the model, the training env and (offset) the evaluation episodes.
         out: the ``.zip`` to write; a ``.json`` with the run's summary is written beside it.
-        eval_freq: evaluate every this many steps (default: ``steps // 20``, at least 100).
-        eval_episodes: episodes per evaluation.
+        steps: environment steps of training (transitions, over all envs).
+        n_envs: environments stepped side by side; one gradient step per step of all.
         net_arch: hidden widths of the actor and critics.
-        env_kwargs: extra `Nav2DEnv` arguments.
+        env_kwargs: `Nav2DEnv` arguments of the training env (default: the variant's
+            `ENV_KWARGS`); evaluation uses the same env.
         learning_starts: random steps before learning begins (capped at ``steps // 2``).
+        eval_freq: evaluate every this many steps (and at the end).
+        eval_episodes: episodes per evaluation.
+        progress: show a progress bar.
 
     Returns:
-        ``{"out", "best_success", "best_return", "best_step", "steps", "seed", "variant",
-        "wall_seconds"}``.
+        ``{"file", "variant", "seed", "steps", "best_success", "best_return",
+        "best_step", "net_arch", "env_kwargs", "wall_seconds", ...}``.
     """
     if variant not in VARIANTS:
         raise IODAError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
-    if steps < 1:
-        raise IODAError(f"steps must be a positive integer, got {steps}")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise IODAError(f"steps must be a positive integer, got {steps!r}")
     out = Path(out)
     if out.suffix != ".zip":
         raise IODAError(f"out must be a .zip path, got {str(out)!r}")
     torch.set_num_threads(1)
-    kwargs = {"variant": variant, **(env_kwargs or {})}
-    env, eval_env = Nav2DEnv(**kwargs), Nav2DEnv(**kwargs)
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
+    kwargs = {"variant": variant, **(ENV_KWARGS[variant] if env_kwargs is None else env_kwargs)}
+    env = make_vec_env(Nav2DEnv, n_envs=n_envs, seed=seed, env_kwargs=kwargs)
+    eval_env = Nav2DEnv(**kwargs)
     model = SAC("MlpPolicy", env, seed=seed, verbose=0, buffer_size=min(steps, 200_000),
                 learning_starts=min(learning_starts, steps // 2), batch_size=256,
                 policy_kwargs={"net_arch": list(net_arch)}, device="cpu")
-    callback = BestCheckpoint(steps, out, eval_env, eval_freq or max(100, steps // 20),
-                              eval_episodes, eval_seed=10_000 + seed)
+    callback = BestCheckpoint(steps, out, eval_env, max(1, min(eval_freq, steps)), eval_episodes,
+                              eval_seed=10_000 + seed, progress=progress)
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, callback=callback)
-    summary = {"out": str(out), "variant": variant, "steps": steps, "seed": seed,
+    summary = {"file": out.name, "variant": variant, "seed": seed, "steps": steps,
                "best_success": callback.best[0], "best_return": callback.best[1],
                "best_step": callback.best_step, "eval_episodes": eval_episodes,
-               "net_arch": list(net_arch),
-               "env_kwargs": kwargs, "wall_seconds": round(time.perf_counter() - t0, 1)}
+               "eval_freq": eval_freq, "learning_starts": learning_starts, "n_envs": n_envs,
+               "net_arch": list(net_arch), "env_kwargs": kwargs,
+               "wall_seconds": round(time.perf_counter() - t0, 1)}
     text = json.dumps(summary, indent=2) + "\n"
     atomic_write(out.with_suffix(".json"), lambda f: f.write(text.encode()))
     return summary
@@ -137,17 +159,14 @@ def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variant", required=True, choices=VARIANTS)
-    parser.add_argument("--steps", type=int, default=None,
-                        help=f"training steps (default per variant: {DEFAULT_STEPS})")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", required=True, help="path of the .zip to write")
-    parser.add_argument("--eval-freq", type=int, default=None)
-    parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--out", default=None,
+                        help="the .zip to write (default: the shipped policy of variant and seed)")
+    parser.add_argument("--steps", type=int, default=SETUP["steps"],
+                        help=f"training steps (default, as shipped: {SETUP['steps']})")
     args = parser.parse_args(argv)
-    steps = args.steps or DEFAULT_STEPS[args.variant]
-    summary = train(args.variant, steps, args.seed, args.out, eval_freq=args.eval_freq,
-                    eval_episodes=args.eval_episodes)
-    print(json.dumps(summary, indent=2))
+    out = args.out or policy_path(args.variant, args.seed)
+    print(json.dumps(train(args.variant, args.seed, out, steps=args.steps), indent=2))
 
 
 if __name__ == "__main__":

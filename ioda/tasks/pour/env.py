@@ -6,18 +6,35 @@ position. In the study, the RL policy drives the cup's x, y, z while a user driv
 wrist roll to pour beads into five bins on scales.
 
 Control: one step lasts 0.05 s (25 physics substeps of 2 ms). The action in ``[-1, 1]^4`` is
-``(vx, vy, vz, roll rate)``, scaled to 0.5 m/s per axis and 1.5 rad/s. It is integrated into
+``(vx, vy, vz, roll rate)``, scaled to 0.1 m/s per axis and 1.5 rad/s. It is integrated into
 the position-servo targets at every substep, so the targets ramp smoothly.
 
-Observation (float32, 8 values, no bead state): ``goal - cup position`` (3, m), roll (1, rad),
-cup velocity / 0.5 (3), roll rate / 1.5 (1).
+Pace: the study's arm carried the cup slowly enough for novices to water five flowers in
+one pass, within a 60 s trial. The speed limits here (0.1 m/s per axis, and the spill
+rule's 0.075 m/s) make the trained policies carry the 1 m bed in about 15 s, in the middle
+of 10-20 s: the cup is then over each 16 cm bin for about 2 s, time for a person to roll
+to the pour angle (about 1 s at the wrist's 1.5 rad/s), pour, and roll back.
 
-Reward (shaping): every step ``-1.0 * d - 0.1 - 1.0 * spill``, where ``d`` is the cup-goal
-distance (m) and ``spill`` is 1 when the spill rule fires: ``|roll| > 30 deg`` or the peak cup
-speed over the step's substeps exceeds 0.4 m/s (physics alone spills almost nothing from a
+Observation (float32, 8 values, no bead state): ``goal - cup position`` (3, m), roll (1, rad),
+cup velocity / 0.1 (3), roll rate / 1.5 (1).
+
+Reward (the paper's: a cost per step, a spill penalty, a bonus at the goal, plus
+potential-based progress shaping and a graded tilt cost): every step ``(d_prev - d) / (0.1
+m/s * 0.05 s) - 0.1 - 2 (roll / 30 deg)^2 - 1.0 * spill``, where ``d`` is the cup-goal
+distance (m) after the step and ``d_prev`` before it (+1 for a step at full speed toward
+the goal). The tilt cost makes the policy carry the cup level, as a cup of liquid is
+carried (without it SAC leaves the roll anywhere inside the spill rule, up to 20 deg).
+``spill`` is 1 when the spill rule fires: ``|roll| > 30 deg`` or the peak cup
+speed over the step's substeps exceeds 0.075 m/s (physics alone spills almost nothing from a
 level cup, so "moving too fast" is a rule on speed). Reaching ``d < 5 cm`` adds +10 and ends
-the episode. Episodes are truncated after ``max_steps`` steps (200 by default; the study's
-60 s are 1200 steps).
+the episode. Episodes are truncated after ``max_steps`` steps (500 by default, 25 s; the
+study's 60 s are 1200 steps).
+
+Speed: a bead that has come down on a bin's floor or on the ground (``REST_STEPS`` control
+steps with a vertical speed below ``REST_SPEED``) is frozen where it lies: its contacts are
+switched off and its dofs heavily damped, so it costs almost nothing; its weight still
+counts on its bin's scale. Beads in the cup or in flight are never frozen
+(``freeze_settled=False`` keeps every bead live).
 
 Bead bookkeeping (``n_beads > 0``) is reported in ``info``: beads in the cup, counted bead
 mass per bin, scale readings per bin (MuJoCo force sensors, tared), beads lost on the floor,
@@ -53,13 +70,18 @@ from ioda.tasks.pour.model import (
 
 CONTROL_DT = 0.05
 N_SUBSTEPS = 25
-MAX_SPEED = 0.5  # m/s per axis at |action| = 1
+MAX_SPEED = 0.1  # m/s per axis at |action| = 1
 MAX_ROLL_RATE = 1.5  # rad/s at |action| = 1
 SPILL_ROLL_DEG = 30.0
-SPILL_SPEED = 0.4  # m/s
+SPILL_SPEED = 0.075  # m/s
 GOAL_TOLERANCE = 0.05  # m
 GOAL_BONUS = 10.0
+STEP_COST = 0.1
+TILT_COST = 2.0  # reward lost per step at the spill roll, quadratic in the roll
 SETTLE_TIME = 0.4  # s of physics before an episode with beads, to let them come to rest
+REST_SPEED = 0.01  # m/s: a bead on a bin's floor or the ground, vertically this slow ...
+REST_STEPS = 4  # ... for this many control steps, is frozen
+FROZEN_DAMPING = 1e4  # N s/m on a frozen bead's dofs: it sinks under gravity at 2e-6 m/s
 
 # Region where the carry task samples starts and goals (x, y, z; m).
 WORKSPACE = np.array([[-0.6, 0.6], [-0.15, 0.15], [0.22, 0.42]])
@@ -97,6 +119,9 @@ class PourEnv(gym.Env):
         bin_x: Bin centres along x (m).
         width: Width of rendered frames (pixels, at most 640).
         height: Height of rendered frames (pixels, at most 480).
+        start_roll_deg: The carry task's initial roll is uniform in ``+-start_roll_deg``
+            (training varies it; the history's carries start level, as a cup of beads does).
+        freeze_settled: Freeze beads at rest in a bin or on the floor (see above).
 
     Raises:
         IODAError: For an unknown ``task`` or ``render_mode``, or an invalid layout.
@@ -108,7 +133,7 @@ class PourEnv(gym.Env):
         self,
         n_beads: int = 0,
         task: str = "carry",
-        max_steps: int = 200,
+        max_steps: int = 500,
         curriculum: float = 1.0,
         render_mode: str | None = None,
         bead_radius: float = BEAD_RADIUS,
@@ -116,6 +141,8 @@ class PourEnv(gym.Env):
         bin_x: tuple[float, ...] = BIN_X,
         width: int = 480,
         height: int = 360,
+        start_roll_deg: float = START_ROLL_DEG,
+        freeze_settled: bool = True,
     ):
         if task not in ("carry", "bed"):
             raise IODAError(f"task={task!r} is unknown: use 'carry' or 'bed'")
@@ -128,11 +155,21 @@ class PourEnv(gym.Env):
         ).validate()
         self.task, self.max_steps, self.render_mode = task, max_steps, render_mode
         self.width, self.height = width, height
+        if not 0 <= start_roll_deg <= SPILL_ROLL_DEG:
+            raise IODAError(f"start_roll_deg={start_roll_deg!r} must be in [0, {SPILL_ROLL_DEG:g}]")
+        self.start_roll_deg = float(start_roll_deg)
         self.set_curriculum(curriculum)
         self.model = mujoco.MjModel.from_xml_string(build_xml(self.layout))
         self.data = mujoco.MjData(self.model)
         bins = [self.model.body(f"bin{i}").id for i in range(self.n_bins)]
         self._scale_tare = self.model.body_subtreemass[bins] * -self.model.opt.gravity[2]
+        self.freeze_settled = bool(freeze_settled)
+        self._bead_geoms = np.array([self.model.geom(f"bead{i}").id for i in range(self.n_beads)],
+                                    dtype=int)
+        self._bead_bodies = np.array([self.model.body(f"bead{i}").id for i in range(self.n_beads)],
+                                     dtype=int)
+        self._frozen = np.zeros(self.n_beads, dtype=bool)
+        self._rest = np.zeros(self.n_beads, dtype=int)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, dtype=np.float32)
         self._renderer: mujoco.Renderer | None = None
@@ -206,9 +243,23 @@ class PourEnv(gym.Env):
         return counts * self.layout.bead_mass * 1000.0
 
     def scale_readings_g(self) -> np.ndarray:
-        """Each bin's scale: vertical force-sensor reading minus the empty bin, in grams."""
+        """Each bin's scale: vertical force-sensor reading minus the empty bin, in grams.
+
+        Frozen beads (see the module's Speed note) no longer press on the bin; their mass
+        is added to the reading of the bin they lie in.
+        """
         fz = self.data.sensordata.reshape(-1, 3)[:, 2]
-        return (fz - self._scale_tare) / -self.model.opt.gravity[2] * 1000.0
+        reading = (fz - self._scale_tare) / -self.model.opt.gravity[2] * 1000.0
+        if self._frozen.any():
+            where = self.beads_in_bins()[self._frozen]
+            counts = np.bincount(where[where >= 0], minlength=self.n_bins)
+            reading = reading + counts * self.layout.bead_mass * 1000.0
+        return reading
+
+    @property
+    def n_frozen(self) -> int:
+        """How many beads are frozen where they came to rest."""
+        return int(self._frozen.sum())
 
     def beads_lost(self) -> int:
         """Beads resting on the floor: not in the cup, not in a bin."""
@@ -240,14 +291,18 @@ class PourEnv(gym.Env):
             return self._obs(), 0.0, True, False, info
         action = np.clip(np.asarray(action, dtype=float).reshape(4), -1.0, 1.0)
         rate = action * np.array([MAX_SPEED] * 3 + [MAX_ROLL_RATE])
+        d_prev = float(np.linalg.norm(self.goal - self.cup_pos))
         peak_speed, error = self._simulate(rate)
+        if error is None and self.freeze_settled and self.n_beads:
+            self._freeze_resting()
         self._steps += 1
         in_cup = int(self.beads_in_cup_mask().sum())
         spilling = in_cup < self._beads_in_cup
         self._beads_in_cup = in_cup
         spill_rule = abs(np.degrees(self.roll)) > SPILL_ROLL_DEG or peak_speed > SPILL_SPEED
         d = float(np.linalg.norm(self.goal - self.cup_pos))
-        reward = -d - 0.1 - float(spill_rule)
+        tilt = TILT_COST * (np.degrees(self.roll) / SPILL_ROLL_DEG) ** 2
+        reward = (d_prev - d) / (MAX_SPEED * CONTROL_DT) - STEP_COST - tilt - float(spill_rule)
         success = d < GOAL_TOLERANCE and error is None
         if success:
             reward += GOAL_BONUS
@@ -289,7 +344,7 @@ class PourEnv(gym.Env):
         else:
             start, goal = rng.uniform(lo, hi), rng.uniform(lo, hi)
         goal = start + self.curriculum * (goal - start)
-        roll = np.radians(rng.uniform(-START_ROLL_DEG, START_ROLL_DEG))
+        roll = np.radians(rng.uniform(-self.start_roll_deg, self.start_roll_deg))
         return np.append(np.clip(start, lo, hi), roll), np.clip(goal, lo, hi)
 
     @staticmethod
@@ -302,6 +357,7 @@ class PourEnv(gym.Env):
     def _place(self, start: np.ndarray) -> None:
         """Put the cup at ``start`` (xyz + roll), at rest, with the beads settled inside."""
         mujoco.mj_resetData(self.model, self.data)
+        self._thaw()
         self._target = np.clip(start, JOINT_RANGE[:, 0], JOINT_RANGE[:, 1])
         self.data.qpos[:4] = self._target
         self.data.ctrl[:] = self._target
@@ -320,6 +376,39 @@ class PourEnv(gym.Env):
         beads = self.data.qpos[4:].reshape(-1, 7)
         beads[:, :3] = local @ rot.T + self.data.qpos[:3]
         beads[:, 3:] = [1.0, 0.0, 0.0, 0.0]
+
+    def _freeze_resting(self) -> None:
+        """Freeze the beads that have lain on a bin's floor or the ground for REST_STEPS steps.
+
+        Spheres roll on without rolling friction; a bead rolling on a bin's floor or on the
+        ground cannot leave it (the walls are 8 cm high), so it is frozen too.
+        """
+        lay = self.layout
+        vel = self.data.qvel[4:].reshape(-1, 6)[:, :3]
+        low = self.bead_positions()[:, 2] < lay.bin_wall + 2.5 * lay.bead_radius  # not stacked
+        resting = low & (np.abs(vel[:, 2]) < REST_SPEED) & ~self._frozen
+        self._rest = np.where(resting, self._rest + 1, 0)
+        new = self._rest >= REST_STEPS
+        if not new.any():
+            return
+        for field in ("geom_contype", "geom_conaffinity"):
+            getattr(self.model, field)[self._bead_geoms[new]] = 0
+        for field in ("body_contype", "body_conaffinity"):  # the broadphase's filter
+            getattr(self.model, field)[self._bead_bodies[new]] = 0
+        self.model.dof_damping[4:].reshape(-1, 6)[new] = FROZEN_DAMPING
+        self.data.qvel[4:].reshape(-1, 6)[new] = 0.0
+        self._frozen |= new
+
+    def _thaw(self) -> None:
+        """Make every bead live again (on reset)."""
+        if self._frozen.any():
+            for field in ("geom_contype", "geom_conaffinity"):
+                getattr(self.model, field)[self._bead_geoms] = 1
+            for field in ("body_contype", "body_conaffinity"):
+                getattr(self.model, field)[self._bead_bodies] = 1
+            self.model.dof_damping[4:] = 0.0
+        self._frozen[:] = False
+        self._rest[:] = 0
 
     def _simulate(self, rate: np.ndarray) -> tuple[float, str | None]:
         """Run the substeps with ramping servo targets; return peak speed and any error."""

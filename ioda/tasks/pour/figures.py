@@ -5,6 +5,8 @@
   the longer the cup stood still there (capped at ``still_cap`` seconds).
 * ``pour_performance.png`` (Fig. 4): pour error (mean and 95% CI) and time on task (mean
   and standard deviation, as in the paper) per condition, one group of bars per user.
+* ``pour_bins.png``: the mean grams in each bin per user and condition, against the 68 g
+  share (STOP's "one or two flowers" shows as one or two tall bars).
 
 Usage:
 
@@ -170,15 +172,53 @@ def plot_performance(trials: list[dict], path: str | Path) -> Path:
     return Path(path)
 
 
+def plot_bins(trials: list[dict], path: str | Path) -> Path:
+    """Mean grams per bin (with 95% CI) per user and condition, against the 68 g share."""
+    frame = pd.DataFrame([{k: v for k, v in t.items() if not isinstance(v, np.ndarray)}
+                          for t in trials if _ok(t)])
+    users = sorted(frame["user"].unique())
+    conditions = [c for c in CONDITIONS if c in set(frame["condition"])]
+    bins = sorted((c for c in frame.columns if c.startswith("bin_") and c.endswith("_g")),
+                  key=lambda c: int(c.split("_")[1]))
+    fig, axes = plt.subplots(1, len(users), squeeze=False, sharey=True,
+                             figsize=(1.2 + 3.2 * len(users), 2.8))
+    width = 0.8 / max(len(conditions), 1)
+    for ax, user in zip(axes[0], users, strict=True):
+        for k, condition in enumerate(conditions):
+            g = frame[(frame["user"] == user) & (frame["condition"] == condition)]
+            stats_ = [mean_ci(g[b]) for b in bins]
+            xs = np.arange(len(bins)) + (k - (len(conditions) - 1) / 2) * width
+            ax.bar(xs, [m for m, _ in stats_], width, color=COLOURS[condition], label=condition,
+                   yerr=[0 if math.isnan(h) else h for _, h in stats_], capsize=2)
+        ax.axhline(68.0, color="k", lw=0.8, ls="--")
+        ax.set_xticks(range(len(bins)), [f"bin {i + 1}" for i in range(len(bins))], fontsize=7)
+        ax.set_title(f"user: {user}", fontsize=9)
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("beads in the bin (g); dashed: the 68 g share")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
 def report_figures(frame: pd.DataFrame, root: str | Path, out_dir: str | Path) -> list[Path]:
-    """The pictures ``ioda-report`` adds to a sweep's report: Figs. 5 and 4 of the study."""
+    """The pictures ``ioda-report`` adds to a sweep's report: Figs. 5 and 4, and the bins.
+
+    It also writes the paper's comparisons, ``pour_study.md`` and ``pour_study.csv``
+    ([ioda.tasks.pour.study][]), beside them.
+    """
+    from ioda.tasks.pour.study import write_study
+
     try:
         trials = load_trials(root)
     except FileNotFoundError:
         return []
     out_dir = Path(out_dir)
+    write_study(frame, out_dir)
     return [plot_trajectories(trials, out_dir / "pour_trajectories.png"),
-            plot_performance(trials, out_dir / "pour_performance.png")]
+            plot_performance(trials, out_dir / "pour_performance.png"),
+            plot_bins(trials, out_dir / "pour_bins.png")]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -195,7 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     except FileNotFoundError as exc:
         parser.exit(2, f"{exc}\n")
     paths = [plot_trajectories(trials, out / "pour_trajectories.png", args.still_cap),
-             plot_performance(trials, out / "pour_performance.png")]
+             plot_performance(trials, out / "pour_performance.png"),
+             plot_bins(trials, out / "pour_bins.png")]
     print(f"{len(trials)} trials -> " + ", ".join(str(p) for p in paths))
     return 0
 

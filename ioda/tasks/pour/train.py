@@ -1,8 +1,11 @@
-"""Train the SAC carry policy for [`PourEnv`][ioda.tasks.pour.env.PourEnv] (beads off).
+"""Train a SAC carry policy for [`PourEnv`][ioda.tasks.pour.env.PourEnv] (beads off).
 
-Usage:
+Usage (the shipped policies are seeds 0, 1 and 2, one setup, none selected by outcome):
 
-    python -m ioda.tasks.pour.train --steps 30000 --seed 0 --out ioda/tasks/pour/policies/carry.zip
+    python -m ioda.tasks.pour.train --steps 60000 --seed 0
+
+writes ``ioda/tasks/pour/policies/carry_seed0.zip`` and, beside it, ``carry_seed0.json``
+(the run's settings, its best evaluation and its wall time).
 
 The start-goal distance grows linearly over the first ``curriculum_steps`` steps
 (`PourEnv.set_curriculum`). Every ``eval_every`` steps the policy is evaluated
@@ -14,6 +17,7 @@ written atomically to ``out``, so ``out`` always holds a complete zip.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 from pathlib import Path
@@ -25,16 +29,20 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from tqdm import tqdm
 
-from ioda.core.files import atomic_path
-from ioda.tasks.pour import CARRY_POLICY
-from ioda.tasks.pour.env import PourEnv
+from ioda.core.files import atomic_path, atomic_write
+from ioda.tasks.pour import policy_path
+from ioda.tasks.pour.env import MAX_SPEED, SPILL_SPEED, PourEnv
 
 EVAL_SEED = 10_000  # evaluation episodes use seeds EVAL_SEED, EVAL_SEED + 1, ...
 
 
-def load_carry_policy(path: str | os.PathLike = CARRY_POLICY) -> SAC:
-    """Load a SAC carry policy (the shipped one by default) on the CPU."""
-    return SAC.load(str(path), device="cpu")
+def load_carry_policy(path: str | os.PathLike | None = None) -> SAC:
+    """Load a SAC carry policy (the shipped seed 0 by default) on the CPU, with SB3.
+
+    Training and history collection only: `SAC.load` unpickles, so a run of the benchmark
+    reads policies with [load_sac_actor][ioda.core.policy_files.load_sac_actor] instead.
+    """
+    return SAC.load(str(policy_path(0) if path is None else path), device="cpu")
 
 
 def run_episode(policy, env: PourEnv, seed: int, options: dict | None = None) -> dict:
@@ -42,15 +50,16 @@ def run_episode(policy, env: PourEnv, seed: int, options: dict | None = None) ->
 
     Returns:
         ``success`` (goal reached), ``ret`` (return), ``steps``, ``spill_steps`` (steps where
-        the spill rule fired) and ``final_info``.
+        the spill rule fired), ``max_roll_deg`` (the largest tilt) and ``final_info``.
     """
     obs, info = env.reset(seed=seed, options=options)
-    ret, spill_steps, done, steps = 0.0, 0, False, 0
+    ret, spill_steps, done, steps, max_roll = 0.0, 0, False, 0, 0.0
     while not done:
         action, _ = policy.predict(obs, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
         ret += reward
         spill_steps += int(info["spill_rule"])
+        max_roll = max(max_roll, abs(info["roll_deg"]))
         steps += 1
         done = terminated or truncated
     return {
@@ -58,6 +67,7 @@ def run_episode(policy, env: PourEnv, seed: int, options: dict | None = None) ->
         "ret": ret,
         "steps": steps,
         "spill_steps": spill_steps,
+        "max_roll_deg": max_roll,
         "final_info": info,
     }
 
@@ -68,7 +78,8 @@ def evaluate(policy, n_episodes: int = 20, seed: int = EVAL_SEED) -> dict:
     Returns:
         ``success`` and ``mean_return`` over ``n_episodes`` random carries (full goal
         distance), ``spill_free`` (fraction of those without a spill-rule step), and
-        ``bed_success`` / ``bed_steps`` for BED_START -> BED_GOAL.
+        ``bed_success`` / ``bed_steps`` / ``bed_spill_steps`` / ``bed_max_roll_deg`` for
+        BED_START -> BED_GOAL.
     """
     env = PourEnv(n_beads=0, task="carry", curriculum=1.0)
     runs = [run_episode(policy, env, seed + i) for i in range(n_episodes)]
@@ -79,6 +90,8 @@ def evaluate(policy, n_episodes: int = 20, seed: int = EVAL_SEED) -> dict:
         "spill_free": float(np.mean([r["spill_steps"] == 0 for r in runs])),
         "bed_success": bed["success"],
         "bed_steps": bed["steps"],
+        "bed_spill_steps": bed["spill_steps"],
+        "bed_max_roll_deg": bed["max_roll_deg"],
     }
 
 
@@ -144,57 +157,70 @@ class TrainCallback(BaseCallback):
 
 
 def train(
-    steps: int = 30_000,
+    steps: int = 60_000,
     seed: int = 0,
-    out: str | os.PathLike = CARRY_POLICY,
-    curriculum_steps: int = 10_000,
-    eval_every: int = 2_000,
+    out: str | os.PathLike | None = None,
+    curriculum_steps: int = 20_000,
+    eval_every: int = 5_000,
     eval_episodes: int = 20,
+    net_arch: tuple[int, ...] = (64, 64),
 ) -> dict:
-    """Train SAC (net [256, 256], ``learning_starts=1000``) on the carry task.
+    """Train SAC (``learning_starts=1000``) on the carry task.
 
     Args:
         steps: Environment steps.
         seed: Seed for SAC and the environment.
-        out: Where the best checkpoint is written (``.zip``).
+        out: Where the best checkpoint is written (``.zip``; default: the shipped seed's
+            file); a ``.json`` summary of the run is written beside it.
         curriculum_steps: Steps over which the goal distance grows from 10 % to 100 %.
         eval_every: Steps between evaluations.
         eval_episodes: Random-carry episodes per evaluation.
+        net_arch: Hidden layers of the actor and the critics.
 
     Returns:
         ``best`` (the saved checkpoint's evaluation), ``history`` and ``wall_s``.
     """
     torch.set_num_threads(1)
+    out = Path(policy_path(seed) if out is None else out)
     t0 = time.perf_counter()
     env = Monitor(PourEnv(n_beads=0, task="carry"))
     env.reset(seed=seed)
     model = SAC(
         "MlpPolicy",
         env,
-        policy_kwargs={"net_arch": [256, 256]},
+        policy_kwargs={"net_arch": list(net_arch)},
         learning_starts=1000,
         seed=seed,
         device="cpu",
         verbose=0,
     )
-    cb = TrainCallback(steps, Path(out), curriculum_steps, eval_every, eval_episodes)
+    cb = TrainCallback(steps, out, curriculum_steps, eval_every, eval_episodes)
     model.learn(total_timesteps=steps, callback=cb)
     best = next((h for h in reversed(cb.history) if h.get("saved")), None)
-    return {"best": best, "history": cb.history, "wall_s": time.perf_counter() - t0}
+    wall = time.perf_counter() - t0
+    summary = {"steps": steps, "seed": seed, "net_arch": list(net_arch),
+               "curriculum_steps": curriculum_steps, "max_speed": MAX_SPEED,
+               "spill_speed": SPILL_SPEED, "best": best, "wall_seconds": round(wall, 1)}
+    text = json.dumps(summary, indent=2, default=float) + "\n"
+    atomic_write(out.with_suffix(".json"), lambda f: f.write(text.encode()))
+    return {"best": best, "history": cb.history, "wall_s": wall}
 
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--steps", type=int, default=30_000)
+    p.add_argument("--steps", type=int, default=60_000)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=str(CARRY_POLICY))
-    p.add_argument("--curriculum-steps", type=int, default=10_000)
-    p.add_argument("--eval-every", type=int, default=2_000)
+    p.add_argument("--out", default=None, help="the .zip to write (default: the shipped seed's)")
+    p.add_argument("--curriculum-steps", type=int, default=20_000)
+    p.add_argument("--eval-every", type=int, default=5_000)
     p.add_argument("--eval-episodes", type=int, default=20)
+    p.add_argument("--net-arch", type=int, nargs="+", default=[64, 64])
     a = p.parse_args(argv)
-    res = train(a.steps, a.seed, a.out, a.curriculum_steps, a.eval_every, a.eval_episodes)
-    print(f"best: {res['best']}\nwall time: {res['wall_s']:.0f} s\nsaved to {a.out}")
+    res = train(a.steps, a.seed, a.out, a.curriculum_steps, a.eval_every, a.eval_episodes,
+                tuple(a.net_arch))
+    print(f"best: {res['best']}\nwall time: {res['wall_s']:.0f} s\n"
+          f"saved to {a.out or policy_path(a.seed)}")
 
 
 if __name__ == "__main__":

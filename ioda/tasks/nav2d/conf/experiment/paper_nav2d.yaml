@@ -1,18 +1,22 @@
 # @package _global_
-# The paper's simulation (Fig. 2): Deep SVDD + L1, rl/stop/ioda on both variants.
-#   ioda-bench +experiment=paper_nav2d
+# The paper's simulation (Fig. 2): rl / stop / ioda (Deep SVDD + L1) on both variants at
+# every level, replicated over the five shipped policies of each variant (policy seeds):
+# 120 jobs, 854 s on one core of a 2-core CPU machine.
+#   ioda-bench +experiment=paper_nav2d hydra.sweep.dir=outputs/paper_nav2d
+#   ioda-report outputs/paper_nav2d
 defaults:
   - override /task: nav2d
   - override /detector: deep_svdd
   - override /metric: l1
   - override /search: kdtree
 
-episodes: 100
+episodes: 30
 
 hydra:
   mode: MULTIRUN
   sweeper:
     params:
       condition: rl,stop,ioda
+      task.level: near,mid,sparse,far
       task.variant: leave_penalty,return
-      seed: 0,1
+      task.policy_seed: range(5)

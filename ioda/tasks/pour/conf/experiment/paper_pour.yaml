@@ -1,14 +1,17 @@
 # @package _global_
-# The paper's user study (Figs. 4-6) in simulation: rl/stop/ioda x two simulated users,
-# 20 seeds each (one trial per seed), Deep SVDD + L1 as in the paper.
-#   ioda-bench +experiment=paper_pour hydra/launcher=joblib hydra.launcher.n_jobs=2
+# The paper's user study (Figs. 4-6) in simulation, on the paper's configuration (Deep SVDD +
+# L1 over the whole state): rl / stop / ioda x the two simulated users x the three carry
+# policies (training seeds), 20 trials each (20 user seeds: trial i draws its noise and its
+# tip from the generator (seed, i)). 18 jobs, 360 trials.
+#   ioda-bench +experiment=paper_pour hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=outputs/paper_pour
+#   ioda-report outputs/paper_pour
 defaults:
   - override /task: pour
   - override /detector: deep_svdd
   - override /metric: l1
   - override /search: kdtree
 
-episodes: 1
+episodes: 20
 
 hydra:
   mode: MULTIRUN
@@ -16,4 +19,4 @@ hydra:
     params:
       condition: rl,stop,ioda
       user: expectation,reactive
-      seed: range(20)
+      task.policy_seed: 0,1,2

@@ -10,5 +10,8 @@ back_deg: 15.0       # how far it rolls back after a pour (deg)
 hold_deg: 0.0        # roll before the first pour (deg)
 speed: 1.0           # roll speed to and from a pour (fraction of 1.5 rad/s)
 seek_speed: 0.2      # roll speed while tipping further for beads to flow
+stream: 2.0          # beads per step it lets flow before tipping back
 over_frac: 0.75      # how deep over a bin the cup must be to start pouring (of its half-width)
 reading: bin_mass_g  # what it reads as a bin's scale: bin_mass_g (counted) or scale_g (sensor)
+order: pass          # pass: bins in the order the cup passes them; any: whichever bin it is over
+start_x: null        # pour only once the cup's x reached this (m); null: from the start
