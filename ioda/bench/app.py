@@ -21,7 +21,15 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from ioda.bench.configs import build_step, check_options, register_plugin_configs, user_factory
+from ioda.bench.configs import (
+    BENCH_GROUPS,
+    build_step,
+    check_options,
+    register_help_resolver,
+    register_plugin_configs,
+    user_factory,
+)
+from ioda.bench.help import app_help, wants_help
 from ioda.core.controller import Controller
 from ioda.core.detection import run_detection
 from ioda.core.episode import run_episode
@@ -153,6 +161,10 @@ def _main(cfg: DictConfig) -> None:
 def main() -> None:
     """Console entry point: register plugin configs, hand over to Hydra, exit 1 if a sweep job failed."""
     register_plugin_configs()
+    register_help_resolver(BENCH_GROUPS)
+    if wants_help(sys.argv[1:]):
+        print(app_help("config", sys.argv[1:]))
+        return
     from ioda.bench.callbacks import SweepFailures
 
     SweepFailures.failed.clear()

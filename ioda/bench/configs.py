@@ -132,6 +132,31 @@ def register_plugin_configs() -> None:
             cs.store(group="experiment", name=path.stem, node=_yaml(path), package="_global_")
 
 
+BENCH_GROUPS = ("condition", "detector", "experiment", "metric", "search", "task", "user")
+"""The config groups ``ioda-bench --help`` lists (``ioda-play`` adds its own)."""
+
+
+def group_listing(groups: Sequence[str]) -> str:
+    """One line per config group, ``group: option, ...``, for an app's ``--help``.
+
+    Read from the package's config folders and the ConfigStore, so it costs milliseconds
+    (Hydra's own ``$APP_CONFIG_GROUPS`` composes every group, about 2 s here).
+    """
+    conf = Path(__file__).resolve().parents[1] / "conf"
+    repo = ConfigStore.instance().repo
+    lines = []
+    for group in groups:
+        names = {path.stem for path in (conf / group).glob("*.yaml")}
+        names |= {name.removesuffix(".yaml") for name in repo.get(group, {})}
+        lines.append(f"{group}: {', '.join(sorted(names))}")
+    return "\n".join(lines)
+
+
+def register_help_resolver(groups: Sequence[str]) -> None:
+    """Make ``${ioda_groups:}`` in an app's help template list ``groups``."""
+    OmegaConf.register_new_resolver("ioda_groups", lambda: group_listing(groups), replace=True)
+
+
 def task_users(task: str) -> list[str]:
     """The user choices that belong to ``task``."""
     users = ConfigStore.instance().repo.get("user", {})

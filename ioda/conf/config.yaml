@@ -44,7 +44,7 @@ hydra:
                           collects a run or sweep into tables, tests and plots.
 
       == Config groups (group=option) ==
-      $APP_CONFIG_GROUPS
+      ${ioda_groups:}
       Each task brings its own users (user=...) and presets (+experiment=...); a plugin's
       options are its constructor's keyword arguments (detector.quantile=0.95).
 

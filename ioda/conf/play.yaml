@@ -59,7 +59,7 @@ hydra:
         that device=scripted replays) and timing_<i>.json
 
       == Config groups (group=option) ==
-      $APP_CONFIG_GROUPS
+      ${ioda_groups:}
 
       == This run's config (--cfg job prints it resolved) ==
       $CONFIG

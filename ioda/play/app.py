@@ -13,6 +13,7 @@ writes into the study folder (see [ioda.play.study][]).
 from __future__ import annotations
 
 import logging
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from ioda.bench.app import format_summary
-from ioda.bench.configs import register_plugin_configs
+from ioda.bench.configs import BENCH_GROUPS, register_help_resolver, register_plugin_configs
+from ioda.bench.help import app_help, wants_help
 from ioda.core.plugins import registry
 from ioda.play.live import Quit
 from ioda.play.recording import append_episode, episode_row, save_json, save_video, write_job
@@ -103,6 +105,10 @@ def main() -> None:
     """Console entry point: register plugin configs, hand over to Hydra."""
     register_plugin_configs()
     register_view_configs()
+    register_help_resolver((*BENCH_GROUPS, "device", "study", "view"))
+    if wants_help(sys.argv[1:]):
+        print(app_help("play", sys.argv[1:]))
+        return
     _main()
 
 
