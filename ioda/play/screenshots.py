@@ -102,9 +102,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/img/play"))
     parser.add_argument("--nav2d-step", type=float, default=0.55,
                         help="when to take the nav2d picture, a fraction of the episode")
-    parser.add_argument("--pour-step", type=float, default=0.62,
+    parser.add_argument("--pour-step", type=float, default=0.5,
                         help="when to take the pour picture, a fraction of the episode")
-    parser.add_argument("--pour-condition", default="rl")
+    parser.add_argument("--pour-condition", default="ioda")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     base = ["window.realtime=false", "device=scripted", "participant=docs"]

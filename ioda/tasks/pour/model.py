@@ -19,7 +19,8 @@ Beads are free spheres (radius 5 mm, 2 g: the full 200 beads weigh 400 g, enough
 of the paper's w = 68 g) in an open square cup (inner 8 x 8 x 7 cm, 12 mm walls). Rolling the
 cup at 0.5 rad/s, the first bead leaves at about 80-85 deg and the cup is empty by about
 115 deg. Physics options (CG solver, elliptic cones, 50 iterations, 2 ms step, bead
-``margin=0``, ``solref="0.01 1"``) keep 200 beads at roughly real time on one core.
+``margin=0``, ``solref="0.01 1"``), with the env freezing beads at rest, run a 200-bead trial
+at 1.35x real time or faster on one core, 2.1x on average (README, "Speed").
 
 `build_xml` turns a `PourLayout` into an XML string; `PourLayout.validate`
 rejects layouts that cannot work (overlapping beads or bins, too many beads for the cup).

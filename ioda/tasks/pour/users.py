@@ -118,8 +118,8 @@ class ExpectationUser(PourUser):
     ``crossing_times[i] - lead_s`` (when the cup crossed the bin's x in the watched carry),
     at the angle ``pour_deg + i * pour_step_deg`` (a cup must tip further as it empties).
     Between windows the cup goes back toward ``hold_deg``, as far as the roll speed allows
-    before the next window; it starts level and goes level after the last pour. The angle it actually holds is tracked
-    from the (delayed) roll it feels.
+    before the next window; it starts level and goes level after the last pour. The angle
+    it actually holds is tracked from the (delayed) roll it feels.
 
     With ``wait_for_robot`` (the STOP participant who learned to wait), the plan's clock
     runs in real time through a pour, but the user does not begin rolling toward the next
