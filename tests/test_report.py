@@ -181,3 +181,27 @@ def test_the_report_of_a_detector_sweep_holds_the_leaderboard(leaderboard_frame,
     text = (tmp_path / "report.md").read_text()
     assert "### Leaderboard: detectors under IODA" in text
     assert "across policy seeds" in text and "| seeds |" in text
+
+
+def test_a_lower_is_better_leaderboard_ranks_the_lowest_first(leaderboard_frame, tmp_path):
+    """pour_error: the detector with the lowest error is first, its gaps and profile too."""
+    from ioda.report.leaderboard import build, explain, section
+
+    frame = leaderboard_frame.assign(task="pour", pour_error=lambda f: 340 * (1 - f["score"]),
+                                     tip=1.0).drop(columns=["score", "variant"])
+    entries, _ = build(frame, "pour", "pour_error", reps=300)
+    assert [e.detector for e in entries] == ["good", "middling", "bad"]
+    assert entries[0].iqm[0] < entries[1].iqm[0] < entries[2].iqm[0]
+    assert "against" in explain(entries[2], 3, entries)
+    lines = "\n".join(section(frame, "pour", "pour_error", tmp_path))
+    assert "`good` < `bad`" in lines and "(lower is better)" in lines
+    assert "`good` > `bad`" not in lines
+    assert (tmp_path / "pour_profile.png").stat().st_size > 0
+
+
+def test_a_leaderboard_of_one_seed_per_setting_claims_no_separation(leaderboard_frame, tmp_path):
+    from ioda.report.leaderboard import section
+
+    one_seed = leaderboard_frame[leaderboard_frame["policy_seed"] == 0]
+    lines = "\n".join(section(one_seed, "nav2d", "score", tmp_path))
+    assert "Non-overlapping IQM CIs: not computed" in lines and "`good` > `bad`" not in lines

@@ -55,7 +55,7 @@ TAUS = np.linspace(0.0, 1.0, 101)
 
 @dataclass
 class Entry:
-    """One detector's row of the leaderboard."""
+    """One detector's row of the leaderboard (``lower``: its metric is better when lower)."""
 
     detector: str
     runs: int
@@ -66,6 +66,13 @@ class Entry:
     cost: float
     by_setting: dict[str, tuple[float, float]] = field(default_factory=dict)
     strata: list[np.ndarray] = field(default_factory=list, repr=False)
+    lower: bool = False
+
+
+def lower_is_better(task: str) -> bool:
+    """Whether the task's main metric is better when lower (pour error); False if unknown."""
+    cls = registry("task").get(task)
+    return bool(cls is not None and cls.lower_is_better)
 
 
 def _setting_keys(frame: pd.DataFrame, task: str) -> list[str]:
@@ -92,8 +99,10 @@ def build(frame: pd.DataFrame, task: str, main: str, *, reps: int = 2000,
           seed: int = 0) -> tuple[list[Entry], list[str]]:
     """The ranked entries of every detector run under IODA in ``frame`` for ``task``.
 
-    Returns the entries, best first, and the setting columns the strata are made of.
+    Returns the entries, best first (lowest first where the task's metric is better
+    when lower), and the setting columns the strata are made of.
     """
+    lower = lower_is_better(task)
     rows = frame[(frame["task"] == task) & (frame["condition"] == "ioda")]
     if "error" in rows:
         rows = rows[rows["error"].isna() | (rows["error"].astype(str) == "")]
@@ -121,8 +130,9 @@ def build(frame: pd.DataFrame, task: str, main: str, *, reps: int = 2000,
             cost=float(group[COST].mean()),
             by_setting={s: mean_ci(group.loc[group["setting"] == s].groupby(replicate)[main].mean())
                         for s in settings if (group["setting"] == s).any()},
-            strata=strata))
-    entries.sort(key=lambda e: (-e.iqm[0], -e.mean[0]))  # ties in IQM: the mean decides
+            strata=strata, lower=lower))
+    sign = 1 if lower else -1
+    entries.sort(key=lambda e: (sign * e.iqm[0], sign * e.mean[0]))  # ties in IQM: the mean decides
     return entries, keys
 
 
@@ -173,12 +183,15 @@ def setting_table(entries: list[Entry], main: str) -> str:
 
 
 def separations(entries: list[Entry]) -> list[str]:
-    """Pairs of detectors whose IQM CIs do not overlap, as ``a > b`` lines."""
+    """Pairs of detectors whose IQM CIs do not overlap, the better first: ``a > b`` lines
+    (``a < b`` where lower is better)."""
     lines = []
     for i, a in enumerate(entries):
         for b in entries[i + 1:]:
-            if a.iqm[1] > b.iqm[2]:
-                lines.append(f"`{a.detector}` > `{b.detector}` (IQM {_f(a.iqm[0])} "
+            apart = a.iqm[2] < b.iqm[1] if a.lower else a.iqm[1] > b.iqm[2]
+            if apart:
+                op = "<" if a.lower else ">"
+                lines.append(f"`{a.detector}` {op} `{b.detector}` (IQM {_f(a.iqm[0])} "
                              f"[{_f(a.iqm[1])}, {_f(a.iqm[2])}] vs {_f(b.iqm[0])} "
                              f"[{_f(b.iqm[1])}, {_f(b.iqm[2])}])")
     return lines
@@ -212,30 +225,42 @@ def explain(entry: Entry, rank: int, entries: list[Entry], label: str = "outside
     text = "; ".join(parts) + f": {why}"
     top = entries[0]
     shared = [s for s in entry.by_setting if s in top.by_setting]
+    sign = -1 if entry.lower else 1  # how much better the top entry is, in either direction
     if entry is not top and shared:
-        gap = max(shared, key=lambda s: top.by_setting[s][0] - entry.by_setting[s][0])
+        gap = max(shared, key=lambda s: sign * (top.by_setting[s][0] - entry.by_setting[s][0]))
         text += (f". Its largest gap to `{top.detector}`: {gap} "
                  f"({_ci(entry.by_setting[gap])} against {_ci(top.by_setting[gap])})")
     elif entry.by_setting:
-        worst = min(entry.by_setting.items(), key=lambda kv: kv[1][0])[0]
-        text += f". Its lowest setting: {worst} ({_ci(entry.by_setting[worst])})"
+        worst = min(entry.by_setting.items(), key=lambda kv: sign * kv[1][0])[0]
+        word = "highest" if entry.lower else "lowest"
+        text += f". Its {word} setting: {worst} ({_ci(entry.by_setting[worst])})"
     return text + "."
 
 
 def plot_profile(entries: list[Entry], path: str | Path, main: str, reps: int = 200,
                  seed: int = 0) -> Path:
-    """Performance profiles: the share of runs scoring above each tau, with 95% bands."""
+    """Performance profiles: the share of runs better than each tau, with 95% bands.
+
+    Better is above tau, or below it where the metric is better when lower; the taus
+    span [0, 1] for a score in it, else the range of the runs' values.
+    """
     fig, ax = plt.subplots(figsize=(6.0, 3.8))
     rng = np.random.default_rng(seed)
+    values = np.concatenate([s for e in entries for s in e.strata])
+    taus = TAUS if values.min() >= 0 and values.max() <= 1 else np.linspace(values.min(),
+                                                                             values.max(), 101)
+    lower = bool(entries and entries[0].lower)
+    sign = -1.0 if lower else 1.0  # share below tau = share of -value above -tau
     for e in entries:
-        profile = performance_profile(e.strata, TAUS)
-        boots = np.array([performance_profile([s[rng.integers(len(s), size=len(s))]
-                                               for s in e.strata], TAUS) for _ in range(reps)])
+        profile = performance_profile([sign * s for s in e.strata], sign * taus)
+        boots = np.array([performance_profile([sign * s[rng.integers(len(s), size=len(s))]
+                                               for s in e.strata], sign * taus)
+                          for _ in range(reps)])
         low, high = np.percentile(boots, [2.5, 97.5], axis=0)
-        (line,) = ax.plot(TAUS, profile, lw=1.5, label=e.detector)
-        ax.fill_between(TAUS, low, high, color=line.get_color(), alpha=0.15, lw=0)
+        (line,) = ax.plot(taus, profile, lw=1.5, label=e.detector)
+        ax.fill_between(taus, low, high, color=line.get_color(), alpha=0.15, lw=0)
     ax.set_xlabel(f"{main} threshold tau")
-    ax.set_ylabel(f"share of runs with {main} > tau")
+    ax.set_ylabel(f"share of runs with {main} {'<' if lower else '>'} tau")
     ax.set_title("performance profiles (runs: settings x policy seeds)", fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
@@ -255,16 +280,23 @@ def section(frame: pd.DataFrame, task: str, main: str, out_dir: Path, *, image_p
     picture = plot_profile(entries, Path(out_dir) / f"{task}_profile.png", main)
     where = ", ".join(keys) if keys else "all runs"
     lines = [f"{heading} Leaderboard: detectors under IODA", "",
-             f"Ranked by the interquartile mean (IQM) of `{main}` over runs (each a setting "
+             f"Ranked by the interquartile mean (IQM) of `{main}`"
+             f"{' (lower is better)' if entries[0].lower else ''} over runs (each a setting "
              f"({where}) and a policy seed), with stratified-bootstrap 95% CIs (Agarwal et "
              "al. 2021); the mean is over settings, with a 95% CI across policy seeds. "
              "AUROC, TPR and FPR: the detector's score and flags against each per-step "
              "oracle label (mean across seeds); flagged: share of steps flagged; ms / step: "
              "the IODA step's cost.", "", ranking_table(entries, main), ""]
-    split = separations(entries)
-    lines += ["Non-overlapping IQM CIs: " + ("; ".join(split) if split else "none") + ".", ""]
+    if min(len(s) for e in entries for s in e.strata) < 2:
+        lines += ["Non-overlapping IQM CIs: not computed; a setting has one run (one policy "
+                  "seed), so the bootstrap has nothing to redraw there.", ""]
+    else:
+        split = separations(entries)
+        lines += ["Non-overlapping IQM CIs: " + ("; ".join(split) if split else "none") + ".", ""]
+    labels = _labels(entries)
+    label = "outside" if "outside" in labels or not labels else labels[0]
     lines += ["Why each ranks where it does:", ""]
-    lines += [f"- {explain(e, i, entries)}" for i, e in enumerate(entries, 1)] + [""]
+    lines += [f"- {explain(e, i, entries, label)}" for i, e in enumerate(entries, 1)] + [""]
     lines += [f"Mean `{main}` per setting (± 95% CI across policy seeds):", "",
               setting_table(entries, main), "",
               f"![performance profiles]({image_prefix}{picture.name})", ""]
