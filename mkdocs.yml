@@ -34,6 +34,7 @@ nav:
   - Sweeps: sweeps.md
   - Benchmarks: benchmarks.md
   - Leaderboard: leaderboard.md
+  - "Leaderboard: pour": leaderboard_pour.md
   - Run a user study: study.md
   - Performance: performance.md
   - Safety and reliability: safety.md

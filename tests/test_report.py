@@ -205,3 +205,58 @@ def test_a_leaderboard_of_one_seed_per_setting_claims_no_separation(leaderboard_
     one_seed = leaderboard_frame[leaderboard_frame["policy_seed"] == 0]
     lines = "\n".join(section(one_seed, "nav2d", "score", tmp_path))
     assert "Non-overlapping IQM CIs: not computed" in lines and "`good` > `bad`" not in lines
+
+
+def test_a_pour_leaderboard_strata_are_level_and_user_and_it_tabulates_flags_per_setting(
+        leaderboard_frame, tmp_path):
+    """Two users make two settings per level; no success column where the task has none;
+    the share flagged and an asked-for column get a per-setting table each."""
+    from ioda.report.leaderboard import build, section
+
+    frame = leaderboard_frame.assign(task="pour", pour_error=lambda f: 340 * (1 - f["score"]),
+                                     phase_deviation_m=lambda f: 1 - f["score"])
+    frame = frame.drop(columns=["score", "variant", "success"])
+    frame.loc[frame["episode"] == 2, "user"] = "reactive"
+    frame["job"] = frame["job"] + "_" + frame["user"]
+    entries, keys = build(frame, "pour", "pour_error", reps=100)
+    assert keys == ["level", "user"]
+    assert set(entries[0].by_setting) == {"far, reactive", "far, x_position",
+                                          "sparse, reactive", "sparse, x_position"}
+    text = "\n".join(section(frame, "pour", "pour_error", tmp_path,
+                             columns=("phase_deviation_m",)))
+    assert "| success |" not in text.split("\n\n")[2]
+    assert "Mean `flagged_fraction` per setting" in text
+    assert "Mean `phase_deviation_m` per setting" in text
+    flagged = text.split("Mean `flagged_fraction` per setting")[1]
+    assert "| `good` | 0.90 ± 0.00 |" in flagged
+
+
+def test_a_detector_level_with_the_top_one_everywhere_is_not_said_to_trail_it(leaderboard_frame):
+    from ioda.report.leaderboard import build, explain
+
+    twin = leaderboard_frame[leaderboard_frame["detector"] == "good"].assign(
+        detector="twin", job=lambda f: "twin_" + f["job"])
+    entries, _ = build(pd.concat([leaderboard_frame, twin]), "nav2d", "score", reps=100)
+    second = next(e for e in entries[:2] if e is not entries[0])
+    assert "is not behind" in explain(second, 2, entries)
+    assert "largest gap" in explain(entries[-1], len(entries), entries)
+
+
+def test_the_leaderboard_page_joins_several_sweeps_without_mixing_their_jobs(
+        leaderboard_frame, tmp_path):
+    """Job numbers restart in each sweep: two CSVs make twice the runs, not merged ones."""
+    from ioda.report.leaderboard import main
+
+    first = leaderboard_frame[leaderboard_frame["level"] == "far"]
+    second = leaderboard_frame[leaderboard_frame["level"] == "sparse"].assign(
+        job=lambda f: f["job"].astype("category").cat.codes)  # 0, 1, ... as in a sweep
+    first = first.assign(job=lambda f: f["job"].astype("category").cat.codes)
+    paths = [tmp_path / "a.csv", tmp_path / "b.csv"]
+    first.to_csv(paths[0], index=False)
+    second.to_csv(paths[1], index=False)
+    out = tmp_path / "page.md"
+    assert main([*map(str, paths), "--out", str(out), "--img", str(tmp_path / "img"),
+                 "--title", "Leaderboard: two sweeps", "--runs", str(tmp_path / "runs.csv")]) == 0
+    text = out.read_text()
+    assert text.startswith("# Leaderboard: two sweeps") and "| 1 | `good` | 8 |" in text
+    assert len(pd.read_csv(tmp_path / "runs.csv")) == 24

@@ -10,7 +10,10 @@ and level) are the strata and policy seeds the runs, as in Agarwal et al. (2021)
 - the **mean** over settings, with a Student-t 95% CI across policy seeds;
 - the detection numbers of [ioda.core.detection][]: AUROC of the score against each
   oracle label, TPR and FPR at the detector's threshold, the share of steps flagged;
-- the per-step cost of the IODA step.
+- the per-step cost of the IODA step;
+- per setting, the mean score and the share of steps flagged (and any other columns
+  asked for), so a sweep over a task's severity levels shows where the policy alone
+  starts to fail and where each detector starts to flag.
 
 `write_leaderboard` also draws a performance profile (the share of runs above each
 score) and explains each rank in a sentence from the measured numbers. The docs'
@@ -65,6 +68,7 @@ class Entry:
     detection: dict[str, tuple[float, float]]
     cost: float
     by_setting: dict[str, tuple[float, float]] = field(default_factory=dict)
+    extra: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
     strata: list[np.ndarray] = field(default_factory=list, repr=False)
     lower: bool = False
 
@@ -76,9 +80,13 @@ def lower_is_better(task: str) -> bool:
 
 
 def _setting_keys(frame: pd.DataFrame, task: str) -> list[str]:
+    """The task's setting keys present in ``frame``, and ``user`` where the sweep varies it."""
     cls = registry("task").get(task)
     keys = list(cls.settings) if cls is not None else []
-    return [k for k in keys if k in frame and frame[k].notna().any()]
+    keys = [k for k in keys if k in frame and frame[k].notna().any()]
+    if "user" in frame and "user" not in keys and frame["user"].nunique() > 1:
+        keys.append("user")
+    return keys
 
 
 def runs_of(frame: pd.DataFrame, main: str) -> pd.DataFrame:
@@ -95,12 +103,13 @@ def runs_of(frame: pd.DataFrame, main: str) -> pd.DataFrame:
     return grouped[other].first().join(grouped[numeric].mean()).reset_index()
 
 
-def build(frame: pd.DataFrame, task: str, main: str, *, reps: int = 2000,
-          seed: int = 0) -> tuple[list[Entry], list[str]]:
+def build(frame: pd.DataFrame, task: str, main: str, *, reps: int = 2000, seed: int = 0,
+          extra: tuple[str, ...] = ("flagged_fraction",)) -> tuple[list[Entry], list[str]]:
     """The ranked entries of every detector run under IODA in ``frame`` for ``task``.
 
     Returns the entries, best first (lowest first where the task's metric is better
-    when lower), and the setting columns the strata are made of.
+    when lower), and the setting columns the strata are made of. ``extra`` columns are
+    also averaged per setting (a column the results lack is left out).
     """
     lower = lower_is_better(task)
     rows = frame[(frame["task"] == task) & (frame["condition"] == "ioda")]
@@ -128,12 +137,19 @@ def build(frame: pd.DataFrame, task: str, main: str, *, reps: int = 2000,
             mean=mean_ci(per_seed), success=mean_ci(success),
             detection={c: mean_ci(group.groupby(replicate)[c].mean()) for c in detection_cols},
             cost=float(group[COST].mean()),
-            by_setting={s: mean_ci(group.loc[group["setting"] == s].groupby(replicate)[main].mean())
-                        for s in settings if (group["setting"] == s).any()},
+            by_setting=_per_setting(group, main, settings, replicate),
+            extra={c: _per_setting(group, c, settings, replicate)
+                   for c in extra if c in group and group[c].notna().any()},
             strata=strata, lower=lower))
     sign = 1 if lower else -1
     entries.sort(key=lambda e: (sign * e.iqm[0], sign * e.mean[0]))  # ties in IQM: the mean decides
     return entries, keys
+
+
+def _per_setting(group: pd.DataFrame, column: str, settings: list[str],
+                 replicate: str) -> dict[str, tuple[float, float]]:
+    return {s: mean_ci(group.loc[group["setting"] == s].groupby(replicate)[column].mean())
+            for s in settings if (group["setting"] == s).any()}
 
 
 def _f(value: float, digits: int = 2) -> str:
@@ -155,14 +171,17 @@ def _labels(entries: list[Entry]) -> list[str]:
 def ranking_table(entries: list[Entry], main: str) -> str:
     """Markdown: rank, detector, IQM [CI], mean ± CI, success, AUROC, TPR/FPR, flagged, cost."""
     labels = _labels(entries)
-    head = (["rank", "detector", "runs", f"{main} IQM [95% CI]", f"{main} mean", "success"]
+    success = any(not math.isnan(e.success[0]) for e in entries)
+    head = (["rank", "detector", "runs", f"{main} IQM [95% CI]", f"{main} mean"]
+            + (["success"] if success else [])
             + [f"AUROC {lb}" for lb in labels] + [f"TPR / FPR {lb}" for lb in labels]
             + ["flagged", "ms / step"])
     lines = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
     for rank, e in enumerate(entries, 1):
         point, low, high = e.iqm
         cells = [str(rank), f"`{e.detector}`", str(e.runs),
-                 f"{_f(point)} [{_f(low)}, {_f(high)}]", _ci(e.mean), _ci(e.success)]
+                 f"{_f(point)} [{_f(low)}, {_f(high)}]", _ci(e.mean)]
+        cells += [_ci(e.success)] if success else []
         cells += [_ci(e.detection.get(f"auroc_{lb}", (math.nan, math.nan))) for lb in labels]
         cells += [f"{_f(e.detection.get(f'tpr_{lb}', (math.nan,))[0])} / "
                   f"{_f(e.detection.get(f'fpr_{lb}', (math.nan,))[0])}" for lb in labels]
@@ -171,13 +190,15 @@ def ranking_table(entries: list[Entry], main: str) -> str:
     return "\n".join(lines)
 
 
-def setting_table(entries: list[Entry], main: str) -> str:
-    """Markdown: mean ``main`` ± 95% CI across policy seeds, detectors x settings."""
+def setting_table(entries: list[Entry], main: str, column: str | None = None) -> str:
+    """Markdown: mean ``main`` (or the extra ``column``) ± 95% CI across policy seeds,
+    detectors x settings."""
     settings = sorted({s for e in entries for s in e.by_setting})
     lines = ["| detector | " + " | ".join(settings) + " |",
              "| --- | " + " | ".join("---" for _ in settings) + " |"]
     for e in entries:
-        cells = [_ci(e.by_setting.get(s, (math.nan, math.nan))) for s in settings]
+        values = e.by_setting if column is None else e.extra.get(column, {})
+        cells = [_ci(values.get(s, (math.nan, math.nan))) for s in settings]
         lines.append(f"| `{e.detector}` | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -228,8 +249,11 @@ def explain(entry: Entry, rank: int, entries: list[Entry], label: str = "outside
     sign = -1 if entry.lower else 1  # how much better the top entry is, in either direction
     if entry is not top and shared:
         gap = max(shared, key=lambda s: sign * (top.by_setting[s][0] - entry.by_setting[s][0]))
-        text += (f". Its largest gap to `{top.detector}`: {gap} "
-                 f"({_ci(entry.by_setting[gap])} against {_ci(top.by_setting[gap])})")
+        if sign * (top.by_setting[gap][0] - entry.by_setting[gap][0]) > 0:
+            text += (f". Its largest gap to `{top.detector}`: {gap} "
+                     f"({_ci(entry.by_setting[gap])} against {_ci(top.by_setting[gap])})")
+        else:
+            text += f". It is not behind `{top.detector}` in any setting's mean"
     elif entry.by_setting:
         worst = min(entry.by_setting.items(), key=lambda kv: sign * kv[1][0])[0]
         word = "highest" if entry.lower else "lowest"
@@ -272,9 +296,11 @@ def plot_profile(entries: list[Entry], path: str | Path, main: str, reps: int = 
 
 
 def section(frame: pd.DataFrame, task: str, main: str, out_dir: Path, *, image_prefix: str = "",
-            heading: str = "###") -> list[str]:
-    """Markdown lines of the leaderboard of ``task`` (and its profile plot in ``out_dir``)."""
-    entries, keys = build(frame, task, main)
+            heading: str = "###", columns: tuple[str, ...] = ()) -> list[str]:
+    """Markdown lines of the leaderboard of ``task`` (and its profile plot in ``out_dir``);
+    the share of steps flagged and any ``columns`` get a per-setting table each."""
+    extra = ("flagged_fraction", *[c for c in columns if c != "flagged_fraction"])
+    entries, keys = build(frame, task, main, extra=extra)
     if len(entries) < 2:
         return []
     picture = plot_profile(entries, Path(out_dir) / f"{task}_profile.png", main)
@@ -298,38 +324,50 @@ def section(frame: pd.DataFrame, task: str, main: str, out_dir: Path, *, image_p
     lines += ["Why each ranks where it does:", ""]
     lines += [f"- {explain(e, i, entries, label)}" for i, e in enumerate(entries, 1)] + [""]
     lines += [f"Mean `{main}` per setting (± 95% CI across policy seeds):", "",
-              setting_table(entries, main), "",
-              f"![performance profiles]({image_prefix}{picture.name})", ""]
+              setting_table(entries, main), ""]
+    for column in extra:
+        if any(column in e.extra for e in entries):
+            lines += [f"Mean `{column}` per setting (± 95% CI across policy seeds):", "",
+                      setting_table(entries, main, column), ""]
+    lines += [f"![performance profiles]({image_prefix}{picture.name})", ""]
     return lines
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Write the docs' Leaderboard page from a collected results CSV."""
+    """Write a docs Leaderboard page from collected results CSVs (several sweeps: one page)."""
     parser = argparse.ArgumentParser(description="Write a Markdown leaderboard page from a "
                                      "collected ioda-report results.csv.")
-    parser.add_argument("csv", type=Path, help="results.csv written by ioda-report")
+    parser.add_argument("csv", type=Path, nargs="+",
+                        help="results.csv written by ioda-report (several: one page of them all)")
     parser.add_argument("--out", type=Path, default=Path("docs/leaderboard.md"))
     parser.add_argument("--img", type=Path, default=Path("docs/img/leaderboard"),
                         help="folder for the profile plots")
     parser.add_argument("--task", default="nav2d")
     parser.add_argument("--intro", type=Path, default=None,
                         help="Markdown put above the tables (how the results were made)")
+    parser.add_argument("--title", default="Leaderboard", help="the page's title")
+    parser.add_argument("--columns", nargs="*", default=[],
+                        help="result columns to tabulate per setting beside the score and "
+                             "the share flagged (e.g. phase_deviation_m)")
     parser.add_argument("--runs", type=Path, default=None,
                         help="also write one row per run (job) here: a small CSV from which "
                              "this page can be rebuilt")
     args = parser.parse_args(argv)
-    frame = pd.read_csv(args.csv)
+    frames = [pd.read_csv(path) for path in args.csv]
+    if len(frames) > 1:  # job numbers restart in each sweep
+        frames = [f.assign(job=f"{i}:" + f["job"].astype(str)) for i, f in enumerate(frames)]
+    frame = pd.concat(frames, ignore_index=True)
     if args.runs is not None:
         runs = runs_of(frame, registry("task")[args.task].main_metric)
         atomic_write(args.runs, lambda f: f.write(runs.to_csv(index=False).encode()))
     cls = registry("task")[args.task]
     args.img.mkdir(parents=True, exist_ok=True)
     prefix = Path(os.path.relpath(args.img, args.out.parent)).as_posix() + "/"
-    lines = ["# Leaderboard", ""]
+    lines = [f"# {args.title}", ""]
     if args.intro is not None:
         lines += [args.intro.read_text().strip(), ""]
     lines += section(frame, args.task, cls.main_metric, args.img, image_prefix=prefix,
-                     heading="##")
+                     heading="##", columns=tuple(args.columns))
     atomic_write(args.out, lambda f: f.write("\n".join(lines).encode()))
     print(f"leaderboard of {frame['job'].nunique()} jobs -> {args.out}")
     return 0

@@ -473,7 +473,7 @@ def test_a_history_of_the_wrong_dimension_is_refused(cfg_of, tmp_path):
         ("task.n_beads=-3", "n_beads"),
         ("user=x_position", "task 'pour' has no user 'x_position'.*pour users: expectation, "
                             "expectation_wait, reactive, reactive_late"),
-        ("task.level=tilt200", "task.level='tilt200' is unknown; use one of study, tilt45"),
+        ("task.level=tilt200", "task.level='tilt200' is unknown; use one of study, tilt10"),
         ("task.policy_seed=9", "task.policy_seed=9 has no shipped policy; shipped seeds: 0, 1, 2"),
         ("task.expectation=guess", "task.expectation='guess' is unknown; use one of watched, all"),
         ("task.carry=teleport", "task.carry='teleport' is unknown; use one of policy, watched"),
@@ -541,6 +541,33 @@ def test_the_study_reports_which_of_the_papers_results_hold(tmp_path):
     assert tests.loc["H2: pour error IODA < RL", "bf10"] > 100
     text = md.read_text()
     assert "| ioda | 24 |" in text and "CI policy seeds" in text
+
+
+def test_the_study_breaks_each_conditions_error_down_by_tip_seed_and_bins(tmp_path):
+    import pandas as pd
+
+    from ioda.tasks.pour.study import write_study
+
+    rows = []
+    for condition, grams in (("rl", [0, 0, 0, 0, 0]), ("ioda", [60, 50, 40, 30, 20])):
+        for k in range(6):
+            tip = 1.0 if k % 2 else -1.0
+            bins = list(grams) if k < 4 else [*grams[:4], 0]  # two trials miss the last bin
+            rows.append({"task": "pour", "level": "study", "user": "reactive",
+                         "condition": condition, "policy_seed": k % 3, "tip": tip,
+                         "pour_error": 340.0 - sum(min(b, 68) for b in bins) + 10 * tip,
+                         "beads_lost": 100 if condition == "rl" else 20,
+                         **{f"bin_{i + 1}_g": b for i, b in enumerate(bins)},
+                         "flowers_watered": sum(b >= 34 for b in bins),
+                         "time_on_task": 20.0, "trial_wall_s": 10.0 if k else 40.0, "error": ""})
+    md, _ = write_study(pd.DataFrame(rows), tmp_path)
+    table = md.read_text().split("by tip")[1]
+    ioda = next(line for line in table.splitlines() if line.startswith("| ioda"))
+    cells = [c.strip() for c in ioda.strip("|").split("|")]
+    assert cells[1] == "-1: 137, 1: 157"  # (130 + 130 + 150) / 3 and (150 + 150 + 170) / 3
+    assert cells[3] == "20"
+    assert cells[4] == "4 of 6" and cells[5] == "0 of 6"  # bins 4 and 5 below half a target
+    assert cells[6] == "1.33x (slowest 0.50x)"
 
 
 # -- slow ------------------------------------------------------------------------------------

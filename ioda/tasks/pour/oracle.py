@@ -12,8 +12,8 @@ Two labels per step, each independent of any detector:
   harmless; this label says where IODA's help matters.
 
 [flag_rates][ioda.tasks.pour.oracle.flag_rates] turns a run's per-step flags into true- and
-false-positive rates against a label. Detection AUROC needs the detector's per-step score,
-which the episode loop does not record yet; these labels are what it will be scored against.
+false-positive rates against a label; the run's detection AUROC against each label comes
+from the detector's per-step scores, which the episode loop records ([ioda.core.detection][]).
 """
 
 from __future__ import annotations

@@ -12,7 +12,11 @@ For every level and user of a sweep, over the trials of the three conditions:
   flowers (top-two share STOP > IODA); RL moves away from the user (``away_m`` RL > IODA);
   and H3, pour error correlating with the expectation deviation and with the deviation from
   the watched carry ([ioda.report.stats.correlation][]). A claim *holds* when the
-  difference has the paper's sign and p < 0.05.
+  difference has the paper's sign and p < 0.05;
+* where each condition's error comes from: the mean pour error by the tip the user chose
+  and by carry policy seed, the beads lost to the floor, the trials that put beads into
+  all five bins (and that gave each at least half its target), and how fast the trials
+  ran (simulated over wall seconds).
 
 Usage (``ioda-report`` also writes it, beside its report, for sweeps of the pour task):
 
@@ -110,6 +114,45 @@ def condition_table(group: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def _by(g: pd.DataFrame, column: str) -> str:
+    if column not in g or g[column].isna().all():
+        return "n/a"
+    means = g.groupby(column)["pour_error"].mean()
+    return ", ".join(f"{_label(k)}: {v:.3g}" for k, v in means.items())
+
+
+def _label(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _speed(g: pd.DataFrame) -> str:
+    if "trial_wall_s" not in g or "time_on_task" not in g:
+        return "n/a"
+    factor = g["time_on_task"] / g["trial_wall_s"]
+    return f"{g['time_on_task'].sum() / g['trial_wall_s'].sum():.2f}x (slowest {factor.min():.2f}x)"
+
+
+def breakdown_table(group: pd.DataFrame) -> str:
+    """Markdown: where each condition's pour error comes from, one row per condition."""
+    head = ["condition", "pour error (g) by tip", "by policy seed", "beads lost",
+            "trials with beads in all five bins", "all five watered (half a target each)",
+            "simulated / wall time"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for condition in CONDITIONS:
+        g = group[group["condition"] == condition]
+        if g.empty:
+            continue
+        lost = f"{g['beads_lost'].mean():.3g}" if "beads_lost" in g else "n/a"
+        bins = [f"bin_{i}_g" for i in range(1, 6)]
+        five = (f"{int((g[bins] > 0).all(axis=1).sum())} of {len(g)}"
+                if all(b in g for b in bins) else "n/a")
+        watered = (f"{int((g['flowers_watered'] >= 5).sum())} of {len(g)}"
+                   if "flowers_watered" in g else "n/a")
+        cells = [condition, _by(g, "tip"), _by(g, "policy_seed"), lost, five, watered, _speed(g)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def claims_table(rows: list[dict]) -> str:
     """Markdown: the paper's claims with their tests."""
     lines = ["| the paper's result | here: A / B (or r) | t | p | BF10 | verdict |",
@@ -146,7 +189,8 @@ def write_study(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
         title = ", ".join(str(k) for k in key) or "all"
         rows = claim_rows(group)
         tests += [{"group": title, **row} for row in rows]
-        parts += [f"## {title}", "", condition_table(group), "", claims_table(rows), ""]
+        parts += [f"## {title}", "", condition_table(group), "", claims_table(rows), "",
+                  breakdown_table(group), ""]
     md = out / "pour_study.md"
     text = "\n".join(parts)
     atomic_write(md, lambda f: f.write(text.encode()))

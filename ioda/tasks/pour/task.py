@@ -45,9 +45,12 @@ PARTITION = Partition(user_axes=[3], action_dim=4)  # the user drives the roll r
 ROLL, ROLL_RATE = 3, 7  # the wrist entries of the observation (rad, rate / MAX_ROLL_RATE)
 STILL_SPEED = 0.01  # m/s: below this the cup counts as standing still
 TIPS = ("alternate", 1, -1)
-LEVELS: dict[str, float | None] = {"study": None, "tilt45": 45.0, "tilt70": 70.0,
-                                   "tilt90": 90.0, "tilt110": 110.0}
-"""Severity levels: the largest roll (deg) the user drives; ``study``: as far as it needs."""
+LEVELS: dict[str, float | None] = {"study": None, "tilt10": 10.0, "tilt25": 25.0,
+                                   "tilt45": 45.0, "tilt70": 70.0, "tilt90": 90.0,
+                                   "tilt110": 110.0}
+"""Severity levels: the largest roll (deg) the user drives; ``study``: as far as it needs.
+D's carries roll by 3-10 deg at most, so ``tilt10`` stays near D and beads start to flow
+near 80 deg."""
 EXPECTATION_FROM = ("watched", "all")
 CARRIES = ("policy", "watched")
 

@@ -5,7 +5,7 @@ max_steps: 1200           # 60 s of simulated time at 0.05 s per step
 bin_x: null               # bin centres along x (m); null = the study's five bins
 settle_s: 0.5             # s the beads get to land after the trial, robot still, before weighing
 stop_hold_steps: 2        # stop: the robot moves again this many steps after the last bead left
-level: study              # severity, the largest roll the user drives: study (as it needs), tilt45, tilt70, tilt90, tilt110
+level: study              # severity, the largest roll the user drives: study (as it needs), tilt10, tilt25, tilt45, tilt70, tilt90, tilt110
 policy_seed: 0            # the shipped carry policy (training seed 0, 1 or 2) and its history D
 policy: null              # SAC zip; null = the shipped policy of policy_seed
 history: null             # History .npz; null = the shipped history of policy_seed
