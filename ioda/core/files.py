@@ -50,6 +50,18 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) 
     return Path(path)
 
 
+def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> Path:
+    """Write a matplotlib figure to ``path`` as a PNG, whole or not at all, and close it."""
+    import matplotlib.pyplot as plt
+
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format="png")
+    finally:
+        plt.close(fig)
+    return Path(path)
+
+
 def read_npz(path: str | os.PathLike, what: str) -> dict[str, np.ndarray]:
     """All arrays of an ``.npz`` file; object (pickled) arrays and corrupt files are refused.
 

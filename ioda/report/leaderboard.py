@@ -41,7 +41,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from ioda.core.files import atomic_path, atomic_write  # noqa: E402
+from ioda.core.files import atomic_write, save_figure  # noqa: E402
 from ioda.core.plugins import registry  # noqa: E402
 from ioda.core.validation import IODAError  # noqa: E402
 from ioda.report.aggregate import (  # noqa: E402
@@ -289,10 +289,7 @@ def plot_profile(entries: list[Entry], path: str | Path, main: str, reps: int = 
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def section(frame: pd.DataFrame, task: str, main: str, out_dir: Path, *, image_prefix: str = "",

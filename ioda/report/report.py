@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from ioda.core.files import atomic_path, atomic_write  # noqa: E402
+from ioda.core.files import atomic_write, save_figure  # noqa: E402
 from ioda.core.plugins import registry  # noqa: E402
 from ioda.report.aggregate import nested_mean_ci  # noqa: E402
 from ioda.report.leaderboard import REPLICATE  # noqa: E402
@@ -131,9 +131,7 @@ def bar_plot(frame: pd.DataFrame, column: str, title: str, path: Path) -> None:
     ax.set_xlabel(column)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def scatter_plot(frame: pd.DataFrame, spec: TaskMetrics, title: str, path: Path) -> None:
@@ -146,9 +144,7 @@ def scatter_plot(frame: pd.DataFrame, spec: TaskMetrics, title: str, path: Path)
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=6)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _slug(text: str) -> str:

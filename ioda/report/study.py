@@ -29,7 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from ioda.core.files import atomic_path, atomic_write  # noqa: E402
+from ioda.core.files import atomic_write, save_figure  # noqa: E402
 from ioda.core.plugins import registry  # noqa: E402
 from ioda.core.validation import IODAError  # noqa: E402
 from ioda.report.collect import collect  # noqa: E402
@@ -76,9 +76,7 @@ def between(frame: pd.DataFrame, column: str, conditions: list[str]) -> str:
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
     return path
 
 

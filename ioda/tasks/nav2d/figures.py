@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from ioda.core.files import atomic_path  # noqa: E402
+from ioda.core.files import save_figure  # noqa: E402
 from ioda.core.results import ARRAYS_NPZ, RESULTS_CSV  # noqa: E402
 from ioda.tasks.nav2d.env import Nav2DEnv  # noqa: E402
 
@@ -79,10 +79,7 @@ def plot_fig2(jobs: dict[tuple[str, str], Path], path: str | Path, episodes: int
     fig.suptitle("nav2d (paper Fig. 2): user steers x to the subgoals, policy drives y;\n"
                  f"grey = workspace, black = success, red = failure{title}", fontsize=9)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def _column(row) -> str:

@@ -29,7 +29,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from ioda.core.files import atomic_path  # noqa: E402
+from ioda.core.files import save_figure  # noqa: E402
 from ioda.core.results import ARRAYS_NPZ, RESULTS_CSV, SUMMARY_JSON  # noqa: E402
 from ioda.report.stats import mean_ci  # noqa: E402
 from ioda.tasks.pour.env import CONTROL_DT  # noqa: E402
@@ -132,10 +132,7 @@ def plot_trajectories(trials: list[dict], path: str | Path, still_cap: float = 2
         f"time the cup stood still there (s, capped at {still_cap:g})", fontsize=7)
     fig.suptitle("pour (paper Fig. 5): cup paths over the five bins, start (dot) to goal (star)",
                  fontsize=9)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=100)
 
 
 def plot_performance(trials: list[dict], path: str | Path) -> Path:
@@ -166,10 +163,7 @@ def plot_performance(trials: list[dict], path: str | Path) -> Path:
         ax.set_xticks(range(len(users)), [f"user: {u}" for u in users], fontsize=8)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=100)
 
 
 def plot_bins(trials: list[dict], path: str | Path) -> Path:
@@ -196,10 +190,7 @@ def plot_bins(trials: list[dict], path: str | Path) -> Path:
         ax.legend(fontsize=7)
     axes[0][0].set_ylabel("beads in the bin (g); dashed: the 68 g share")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=100)
 
 
 def report_figures(frame: pd.DataFrame, root: str | Path, out_dir: str | Path) -> list[Path]:
