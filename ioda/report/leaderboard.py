@@ -3,7 +3,8 @@
 Built from collected results (one row per episode) of IODA runs that differ in their
 detector. A *run* is one job (a detector in one setting with one policy seed); its
 score is the mean over its episodes. Settings (the task's ``settings``, nav2d's variant
-and level) are the strata and policy seeds the runs, as in Agarwal et al. (2021):
+and level, and the user where a sweep varies it) are the strata and policy seeds the runs,
+as in Agarwal et al. (2021):
 
 - **IQM** of every run's score, with a stratified-bootstrap 95% CI (seeds redrawn
   within each setting), ranks the detectors (the mean breaks ties);
@@ -354,10 +355,10 @@ def main(argv: list[str] | None = None) -> int:
     if len(frames) > 1:  # job numbers restart in each sweep
         frames = [f.assign(job=f"{i}:" + f["job"].astype(str)) for i, f in enumerate(frames)]
     frame = pd.concat(frames, ignore_index=True)
-    if args.runs is not None:
-        runs = runs_of(frame, registry("task")[args.task].main_metric)
-        atomic_write(args.runs, lambda f: f.write(runs.to_csv(index=False).encode()))
     cls = registry("task")[args.task]
+    if args.runs is not None:
+        runs = runs_of(frame, cls.main_metric)
+        atomic_write(args.runs, lambda f: f.write(runs.to_csv(index=False).encode()))
     args.img.mkdir(parents=True, exist_ok=True)
     prefix = Path(os.path.relpath(args.img, args.out.parent)).as_posix() + "/"
     lines = [f"# {args.title}", ""]

@@ -287,39 +287,30 @@ RENDER_SCRIPT = textwrap.dedent(
 )
 
 
-def test_render_frame_and_gif(tmp_path):
-    gif = tmp_path / "pour.gif"
+def run_offscreen(args: list[str], timeout: int) -> subprocess.CompletedProcess:
+    """Run ``python *args`` under the first offscreen GL backend that works; skip if none."""
     errors = []
     for backend in ("egl", "osmesa"):
         env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
-        proc = subprocess.run(
-            [sys.executable, "-c", RENDER_SCRIPT, str(gif)],
-            env=env,
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        if proc.returncode == 0 and "OK" in proc.stdout:
-            assert gif.stat().st_size > 0
-            return
+        proc = subprocess.run([sys.executable, *args], env=env, cwd=REPO, capture_output=True,
+                              text=True, timeout=timeout)
+        if proc.returncode == 0:
+            return proc
         errors.append(f"{backend}: {proc.stderr.strip().splitlines()[-1:]}")
     pytest.skip(f"no offscreen GL backend available ({'; '.join(errors)})")
+
+
+def test_render_frame_and_gif(tmp_path):
+    gif = tmp_path / "pour.gif"
+    proc = run_offscreen(["-c", RENDER_SCRIPT, str(gif)], timeout=120)
+    assert "OK" in proc.stdout and gif.stat().st_size > 0
 
 
 def test_video_command_films_a_trial(tmp_path):
     gif = tmp_path / "rl.gif"
-    errors = []
-    for backend in ("egl", "osmesa"):
-        env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
-        proc = subprocess.run(
-            [sys.executable, "-m", "ioda.tasks.pour.video", "condition=rl", "task.n_beads=4",
-             "task.max_steps=6", "task.settle_s=0.1", f"cache_dir={tmp_path / 'cache'}",
-             "--out", str(gif), "--every", "2", "--width", "64", "--height", "48"],
-            env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
-        if proc.returncode == 0:
-            # The reset, every 2nd of 6 trial steps and of the 2 settling steps: 5 frames.
-            assert "5 frames" in proc.stdout and gif.stat().st_size > 0
-            return
-        errors.append(f"{backend}: {proc.stderr.strip().splitlines()[-1:]}")
-    pytest.skip(f"no offscreen GL backend available ({'; '.join(errors)})")
+    proc = run_offscreen(["-m", "ioda.tasks.pour.video", "condition=rl", "task.n_beads=4",
+                          "task.max_steps=6", "task.settle_s=0.1", f"cache_dir={tmp_path / 'cache'}",
+                          "--out", str(gif), "--every", "2", "--width", "64", "--height", "48"],
+                         timeout=300)
+    # The reset, every 2nd of 6 trial steps and of the 2 settling steps: 5 frames.
+    assert "5 frames" in proc.stdout and gif.stat().st_size > 0

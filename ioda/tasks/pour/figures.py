@@ -79,6 +79,14 @@ def _ok(trial: dict) -> bool:
     return err is None or (isinstance(err, float) and math.isnan(err)) or str(err) == ""
 
 
+def _scalars(trials: list[dict]) -> tuple[pd.DataFrame, list[str], list[str]]:
+    """The finished trials' scalar columns, their users, and their conditions in plot order."""
+    frame = pd.DataFrame([{k: v for k, v in t.items() if not isinstance(v, np.ndarray)}
+                          for t in trials if _ok(t)])
+    users = sorted(frame["user"].unique())
+    return frame, users, [c for c in CONDITIONS if c in set(frame["condition"])]
+
+
 def _bed(ax, layout: PourLayout) -> None:
     hx, hy = layout.bin_half_size
     for x in layout.bin_x:
@@ -137,10 +145,7 @@ def plot_trajectories(trials: list[dict], path: str | Path, still_cap: float = 2
 
 def plot_performance(trials: list[dict], path: str | Path) -> Path:
     """Fig. 4: pour error (mean, 95% CI) and time on task (mean, SD) per condition and user."""
-    frame = pd.DataFrame([{k: v for k, v in t.items() if not isinstance(v, np.ndarray)}
-                          for t in trials if _ok(t)])
-    users = sorted(frame["user"].unique())
-    conditions = [c for c in CONDITIONS if c in set(frame["condition"])]
+    frame, users, conditions = _scalars(trials)
     fig, axes = plt.subplots(2, 1, figsize=(1.6 + 1.4 * len(users) * len(conditions) / 2, 5.2))
     width = 0.8 / max(len(conditions), 1)
     for k, condition in enumerate(conditions):
@@ -168,10 +173,7 @@ def plot_performance(trials: list[dict], path: str | Path) -> Path:
 
 def plot_bins(trials: list[dict], path: str | Path) -> Path:
     """Mean grams per bin (with 95% CI) per user and condition, against the 68 g share."""
-    frame = pd.DataFrame([{k: v for k, v in t.items() if not isinstance(v, np.ndarray)}
-                          for t in trials if _ok(t)])
-    users = sorted(frame["user"].unique())
-    conditions = [c for c in CONDITIONS if c in set(frame["condition"])]
+    frame, users, conditions = _scalars(trials)
     bins = sorted((c for c in frame.columns if c.startswith("bin_") and c.endswith("_g")),
                   key=lambda c: int(c.split("_")[1]))
     fig, axes = plt.subplots(1, len(users), squeeze=False, sharey=True,
