@@ -18,13 +18,13 @@ $(STAMP): pyproject.toml
 	touch $@
 
 demo: $(STAMP)
-	MUJOCO_GL=egl $(PY) -m ioda.tasks.nav2d.demo --episodes 50 --out outputs/demo
+	MUJOCO_GL=egl $(PY) benchmarks/nav2d_demo.py --episodes 50 --out outputs/demo
 
 lint: $(STAMP)
 	$(PY) -m ruff check .
 
 test: lint
-	MUJOCO_GL=egl $(PY) -m pytest
+	MUJOCO_GL=egl $(PY) -m pytest --durations=15
 
 test-slow: $(STAMP)
 	MUJOCO_GL=egl $(PY) -m pytest -m slow

@@ -44,6 +44,7 @@ nav:
       - Detectors: reference/detectors.md
       - Metrics: reference/metrics.md
       - Searches: reference/searches.md
+      - Test kits: reference/testing.md
       - Benchmarks and reports: reference/bench.md
       - Tasks: reference/tasks.md
       - Live play and studies: reference/play.md

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ioda.report.stats import correlation, mean_ci
+from ioda.stats import correlation, mean_ci
 
 COLUMNS = ("success", "score")
 DETECTION = ("auroc_outside", "tpr_outside", "fpr_outside", "flagged_fraction",

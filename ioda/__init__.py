@@ -5,6 +5,7 @@ from ioda.core.base import Detector, Metric, Search
 from ioda.core.build import build
 from ioda.core.controller import CONDITIONS, Controller, EpisodePredicate, sb3_policy
 from ioda.core.episode import Episode, User, run_episode
+from ioda.core.errors import IODAError, NotFittedError
 from ioda.core.expectation import UserExpectation
 from ioda.core.history import History
 from ioda.core.hookspecs import hookimpl
@@ -12,7 +13,6 @@ from ioda.core.partition import Partition
 from ioda.core.plugins import create, get_plugin, registry
 from ioda.core.step import IODA
 from ioda.core.task import Task, TaskSetup, Trial
-from ioda.core.validation import IODAError, NotFittedError
 from ioda.core.wrapper import PartitionedControl
 
 __version__ = "0.1.0"

@@ -3,24 +3,23 @@
 import csv
 import json
 
+import numpy as np
+import pandas as pd
 import pytest
-from hydra import compose, initialize_config_module
 from hydra.errors import ConfigCompositionException, MissingConfigException
 
 import ioda
 from ioda.bench.app import run
-from ioda.bench.configs import plugin_params, register_plugin_configs
+from ioda.bench.compose import compose
+from ioda.bench.configs import plugin_params
 
 FAST = ["episodes=1", "task.history_rollouts=40", "task.max_steps=60", "progress=false"]
 
 
 @pytest.fixture
 def cfg_of(tmp_path):
-    register_plugin_configs()
-
     def make(*overrides):
-        with initialize_config_module("ioda.conf", version_base="1.3"):
-            return compose("config", overrides=[f"cache_dir={tmp_path / 'cache'}", *overrides])
+        return compose("config", [f"cache_dir={tmp_path / 'cache'}", *overrides])
 
     return make
 
@@ -154,9 +153,7 @@ def test_the_search_that_ran_is_in_the_results(cfg_of, tmp_path):
 
 @pytest.mark.parametrize("experiment", ["paper_nav2d", "paper_pour", "compare_nav2d", "compare_all"])
 def test_experiment_presets_compose_as_sweeps(experiment):
-    register_plugin_configs()
-    with initialize_config_module("ioda.conf", version_base="1.3"):
-        cfg = compose("config", overrides=[f"+experiment={experiment}"], return_hydra_config=True)
+    cfg = compose("config", [f"+experiment={experiment}"], return_hydra_config=True)
     assert str(cfg.hydra.mode) == "RunMode.MULTIRUN"
     assert cfg.hydra.sweeper.params
 
@@ -178,3 +175,60 @@ def test_an_out_of_range_option_fails_before_any_work(cfg_of, tmp_path, override
     with pytest.raises(ioda.IODAError, match=override.split("=")[0]):
         run(cfg_of(override, *FAST[1:]), tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+# -- resume and the report trust only whole jobs ----------------------------------------------
+
+@pytest.fixture
+def finished_job(tmp_path):
+    def cfg(*extra):
+        return compose("config", ["condition=rl", "episodes=3", "progress=false",
+                                  "task.max_steps=30", "task.history_rollouts=20",
+                                  f"cache_dir={tmp_path / 'cache'}", *extra])
+
+    out = tmp_path / "sweep" / "0"
+    run(cfg(), out)
+    return cfg, out, run
+
+
+def _mtime(path):
+    return path.stat().st_mtime_ns
+
+
+@pytest.mark.parametrize("damage", ["cut_rows", "random_bytes", "corrupt_summary", "drop_arrays"])
+def test_resume_reruns_a_job_whose_files_are_not_whole(finished_job, damage, caplog):
+    cfg, out, run = finished_job
+    results = out / "results.csv"
+    if damage == "cut_rows":
+        results.write_text("\n".join(results.read_text().splitlines()[:-1]) + "\n")
+    elif damage == "random_bytes":
+        results.write_bytes(np.random.default_rng(0).bytes(300))
+    elif damage == "corrupt_summary":
+        (out / "summary.json").write_text('{"summary": {"tri')
+    else:
+        (out / "trajectories.npz").unlink()
+    with caplog.at_level("WARNING", logger="ioda.bench"):
+        summary = run(cfg("resume=true"), out)
+    assert "not complete" in caplog.text and summary["trials"] == 3
+    assert len(pd.read_csv(results)) == 3
+
+
+def test_resume_skips_a_whole_job(finished_job):
+    cfg, out, run = finished_job
+    before = _mtime(out / "results.csv")
+    run(cfg("resume=true"), out)
+    assert _mtime(out / "results.csv") == before
+
+
+def test_the_report_lists_an_unreadable_job_and_reports_the_rest(finished_job, capsys):
+    from ioda.report.cli import main as report_main
+
+    cfg, out, run = finished_job
+    broken = out.parent / "1"
+    run(cfg("seed=1"), broken)
+    (broken / "results.csv").write_bytes(b"\x00\xff garbage")
+    assert report_main([str(out.parent)]) == 0
+    assert "skipped 1:" in capsys.readouterr().err
+    report = (out.parent / "report" / "report.md").read_text()
+    assert "Unreadable jobs" in report and "- 1: results.csv is not the file" in report
+    assert set(pd.read_csv(out.parent / "report" / "results.csv")["job"].astype(str)) == {"0"}

@@ -36,6 +36,16 @@ def test_save_then_load_scores_identically(fitted, tmp_path):
     assert loaded.threshold_ == fitted.threshold_
 
 
+def test_a_saved_deep_svdd_loads_with_its_parameters(tmp_path, random_states):
+    """Mutation: `save` without the `params` array (the loaded detector gets the defaults
+    but its hidden widths)."""
+    from ioda.plugins.detectors.deep_svdd import DeepSVDD
+
+    det = DeepSVDD(hidden_dims=(8, 4), epochs=2, quantile=0.9, seed=3).fit(random_states())
+    loaded = DeepSVDD.load(det.save(tmp_path / "svdd.npz"))
+    assert loaded.get_params() == det.get_params()
+
+
 def test_truncated_or_foreign_files_are_refused(fitted, tmp_path):
     path = fitted.save(tmp_path / "svdd.npz")
     path.write_bytes(path.read_bytes()[:100])

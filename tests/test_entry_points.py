@@ -1,4 +1,4 @@
-"""A plugin installed as a distribution with an ``ioda`` entry point is found by name."""
+"""A plugin installed with an ``ioda`` entry point is found by name; a broken one breaks nothing."""
 
 import sys
 import textwrap
@@ -47,3 +47,27 @@ def test_entry_point_plugin_is_selectable_like_a_builtin(installed_plugin):
     step = ioda.build(history, detector="zscore", metric="l1", search="kdtree")
     _, ood, _ = step.imagine([[40.0, -40.0], list(history.states[10])])
     assert ood.tolist() == [True, False]
+
+
+@pytest.fixture
+def broken_distribution(tmp_path, monkeypatch):
+    """An installed distribution whose entry-point module fails to import."""
+    (tmp_path / "ioda_broken.py").write_text("import a_module_that_is_not_installed\n")
+    info = tmp_path / "ioda_broken-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ioda-broken\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[ioda]\nbroken = ioda_broken\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(plugins, "_pm", None)
+    yield
+    sys.modules.pop("ioda_broken", None)
+
+
+@pytest.mark.filterwarnings("ignore::ioda.core.plugins.PluginWarning")
+def test_an_entry_point_that_does_not_import_is_reported_and_breaks_nothing(broken_distribution):
+    with pytest.warns(plugins.PluginWarning, match="package 'ioda-broken' \\(entry point broken = "
+                                                   "ioda_broken\\) was not loaded: ModuleNotFoundError"):
+        assert {"deep_svdd", "knn"} <= set(ioda.registry("detector"))
+    assert set(ioda.registry("task")) >= {"nav2d", "pour"}
+    with pytest.raises(ioda.IODAError, match="unknown detector 'broken'.*not loaded: package 'ioda-broken'"):
+        ioda.get_plugin("detector", "broken")

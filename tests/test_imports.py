@@ -1,8 +1,12 @@
-"""First contact: importing ioda is cheap, and the built-in envs are known to gymnasium."""
+"""First contact: importing ioda is cheap, the built-in envs are known to gymnasium, and the
+package's floors hold (import-linter's contracts in pyproject.toml)."""
 
 import json
 import subprocess
 import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
 
 HEAVY = ("torch", "mujoco", "stable_baselines3")
 
@@ -30,3 +34,14 @@ def test_gymnasium_makes_the_builtin_envs_after_import_ioda():
         "    obs, _ = env.reset(seed=0)\n"
         "    print(env_id, obs.shape)\n")
     assert "ioda/Nav2D-v0 (4,)" in out and "ioda/Pour-v0 (8,)" in out
+
+
+def test_the_import_rules_hold():
+    """Core imports nothing above it; stats only core; plugins and tasks only core and stats;
+    bench, report, play and testing never name a task ([tool.importlinter] in pyproject.toml)."""
+    code = ("import sys\nfrom importlinter.cli import lint_imports\n"
+            "sys.exit(lint_imports(config_filename='pyproject.toml', no_cache=True, no_logo=True))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                          cwd=REPO)
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
+    assert "BROKEN" not in done.stdout and "KEPT" in done.stdout

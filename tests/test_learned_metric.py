@@ -5,9 +5,9 @@ import pytest
 import torch
 
 import ioda
-from ioda.core.checks import check_metric, check_search
 from ioda.core.synthetic import trajectories
 from ioda.plugins.metrics.learned import Learned, main
+from ioda.testing import check_metric, check_search
 
 
 def _with_distractors(history, seed, scale=1.0):
@@ -38,8 +38,37 @@ def fitted(train):
     return Learned().fit_history(train)
 
 
+# -- the contract --------------------------------------------------------------------------
+
+
 def test_metric_contract():
     check_metric(Learned, params={"epochs": 3})
+
+
+@pytest.mark.parametrize("name", list(ioda.registry("search")))
+def test_every_search_serves_the_learned_metric(name):
+    check_search(ioda.get_plugin("search", name), metrics=["learned"])
+
+
+def test_approximate_search_serves_the_learned_metric():
+    check_search(ioda.get_plugin("search", "faiss"), params={"index": "hnsw"}, metrics=["learned"])
+
+
+def test_bad_input_is_refused():
+    X = trajectories(100, 3, seed=0).states
+    with pytest.raises(ioda.IODAError, match="single state"):
+        Learned(epochs=1).fit(X, episode_ids=np.arange(len(X)))
+    with pytest.raises(ioda.IODAError, match="window must be an integer >= 1, got 0"):
+        Learned(window=0).fit(X)
+    with pytest.raises(ioda.IODAError, match=r"action_weight must be a finite number in \[0, 1\]"):
+        Learned(action_weight=2.0).fit(X)
+    with pytest.raises(ioda.IODAError, match="actions must have 100 rows"):
+        Learned(epochs=1).fit(X, actions=np.zeros((99, 1)))
+    with pytest.raises(ioda.NotFittedError):
+        Learned().embed(X)
+
+
+# -- training and what it learns -----------------------------------------------------------
 
 
 def test_training_reduces_the_loss(fitted):
@@ -92,6 +121,24 @@ def test_the_same_seed_gives_the_same_metric():
     assert not np.allclose(a.embed(X), c.embed(X))
 
 
+def test_the_learned_metric_is_the_same_on_a_shifted_and_scaled_history(random_states):
+    """Mutations: the standardisation `(X - mean) / scale` of the training states as
+    `X + mean`; the scale guard `np.where(std > eps, std, 1)` as `np.where(None, ...)`
+    (no scaling). Trained on 10 X + 100 with the same seed, the metric must measure
+    10 Y + 100 as the metric trained on X measures Y."""
+    from ioda.plugins.metrics.learned import Learned
+
+    X, Y = random_states(), random_states(6, seed=1)
+    a = Learned(hidden_dims=(8,), embed_dim=4, epochs=2, seed=0).fit(X)
+    b = Learned(hidden_dims=(8,), embed_dim=4, epochs=2, seed=0).fit(10 * X + 100)
+    np.testing.assert_allclose(b.scale_, 10 * a.scale_, rtol=1e-9)
+    np.testing.assert_allclose(b.distance(10 * Y[:3] + 100, 10 * Y[3:] + 100),
+                               a.distance(Y[:3], Y[3:]), rtol=1e-3)
+
+
+# -- weight files and the command line -----------------------------------------------------
+
+
 def test_save_then_load_embeds_identically(fitted, train, tmp_path):
     path = fitted.save(tmp_path / "phi.npz")
     loaded = Learned.load(path)
@@ -103,6 +150,16 @@ def test_save_then_load_embeds_identically(fitted, train, tmp_path):
     np.testing.assert_array_equal(reused.embed(train.states), fitted.embed(train.states))
     with pytest.raises(ioda.IODAError, match="for 6-dimensional states, but the history has dimension 5"):
         Learned(weights=str(path)).fit(train.states[:, :5])
+
+
+def test_a_saved_learned_metric_loads_with_its_window(tmp_path, random_states):
+    """Mutation: the loaded metric built with `window=None` instead of the file's window."""
+    from ioda.plugins.metrics.learned import Learned
+
+    metric = Learned(hidden_dims=(8,), embed_dim=4, window=5, epochs=1, seed=0).fit(random_states())
+    loaded = Learned.load(metric.save(tmp_path / "learned.npz"))
+    assert loaded.window == 5
+    np.testing.assert_allclose(loaded.embed(random_states(5)), metric.embed(random_states(5)))
 
 
 def test_corrupt_truncated_or_foreign_files_are_refused(fitted, tmp_path):
@@ -137,27 +194,14 @@ def test_corrupt_truncated_or_foreign_files_are_refused(fitted, tmp_path):
         Learned.load(tmp_path / "absent.npz")
 
 
-@pytest.mark.parametrize("name", list(ioda.registry("search")))
-def test_every_search_serves_the_learned_metric(name):
-    check_search(ioda.get_plugin("search", name), metrics=["learned"])
+def test_a_learned_metric_file_of_another_format_is_refused(tmp_path, random_states, tampered_npz):
+    """Mutation: `shape != () or str(format) != _FORMAT` as `and` (a scalar format string of
+    another version would pass)."""
+    from ioda.plugins.metrics.learned import Learned
 
-
-def test_approximate_search_serves_the_learned_metric():
-    check_search(ioda.get_plugin("search", "faiss"), params={"index": "hnsw"}, metrics=["learned"])
-
-
-def test_bad_input_is_refused():
-    X = trajectories(100, 3, seed=0).states
-    with pytest.raises(ioda.IODAError, match="single state"):
-        Learned(epochs=1).fit(X, episode_ids=np.arange(len(X)))
-    with pytest.raises(ioda.IODAError, match="window must be an integer >= 1, got 0"):
-        Learned(window=0).fit(X)
-    with pytest.raises(ioda.IODAError, match=r"action_weight must be a finite number in \[0, 1\]"):
-        Learned(action_weight=2.0).fit(X)
-    with pytest.raises(ioda.IODAError, match="actions must have 100 rows"):
-        Learned(epochs=1).fit(X, actions=np.zeros((99, 1)))
-    with pytest.raises(ioda.NotFittedError):
-        Learned().embed(X)
+    path = Learned(hidden_dims=(8,), embed_dim=4, epochs=1).fit(random_states()).save(tmp_path / "m.npz")
+    with pytest.raises(ioda.IODAError, match="not an ioda learned metric file"):
+        Learned.load(tampered_npz(path, format="ioda-learned-metric-0"))
 
 
 def test_the_command_line_trains_and_writes_weights(tmp_path, capsys):

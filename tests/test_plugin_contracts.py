@@ -3,7 +3,7 @@
 import pytest
 
 import ioda
-from ioda.core.checks import parametrize_with_checks
+from ioda.testing import parametrize_with_checks
 
 PLUGINS = [cls for kind in ("detector", "metric", "search") for cls in ioda.registry(kind).values()]
 
@@ -46,11 +46,11 @@ def test_check_detector_names_the_failing_check():
             return X[:, 0] * 0.0
 
     with pytest.raises(AssertionError, match="check_far_states_score_higher: states far from D"):
-        ioda.core.checks.check_detector(Constant)
+        ioda.testing.check_detector(Constant)
 
 
 def test_only_a_declared_baseline_skips_the_far_state_checks():
-    names = {name for name, _ in ioda.core.checks.detector_checks(ioda.get_plugin("detector", "never"))}
+    names = {name for name, _ in ioda.testing.detector_checks(ioda.get_plugin("detector", "never"))}
     assert "check_far_states_flagged" not in names and "check_far_states_score_higher" not in names
     assert "check_predict" in names and "check_nan_refused" in names  # the rest still applies
     real = {cls.name for cls in ioda.registry("detector").values() if not cls.baseline}
@@ -65,5 +65,30 @@ def test_only_a_declared_baseline_skips_the_far_state_checks():
         def _score(self, X):
             return X[:, 0] * 0.0
 
-    names = {name for name, _ in ioda.core.checks.detector_checks(Constant)}
+    names = {name for name, _ in ioda.testing.detector_checks(Constant)}
     assert "check_far_states_flagged" in names
+
+
+def test_each_check_is_a_module_function_that_runs_on_its_own():
+    from ioda.testing import detectors, metrics, searches
+
+    for module, kind, name in ((detectors, "detector", "knn"), (metrics, "metric", "l1"),
+                               (searches, "search", "kdtree")):
+        cls = ioda.get_plugin(kind, name)
+        for check_name, _ in ioda.testing.plugin_checks(cls):
+            assert callable(getattr(module, check_name)), f"{module.__name__}.{check_name}"
+    detectors.check_far_states_flagged(ioda.get_plugin("detector", "knn"))
+    metrics.check_triangle_inequality(ioda.get_plugin("metric", "l1"), dim=3)
+    searches.check_matches_brute_force(ioda.get_plugin("search", "kdtree"), metrics=["l2"])
+
+    class Constant(ioda.Detector):
+        name = "constant"
+
+        def _fit(self, X):
+            self.fitted_ = True
+
+        def _score(self, X):
+            return X[:, 0] * 0.0
+
+    with pytest.raises(AssertionError, match="only 0% of far states were flagged OOD"):
+        detectors.check_far_states_flagged(Constant)

@@ -130,3 +130,37 @@ def test_the_helpers_name_the_owner_value_and_range():
     assert check_ints("axes", [1, 0], low=0, high=1, distinct=True) == (1, 0)
     with pytest.raises(ioda.IODAError, match="got 0.9"):
         check_ints("axes", 0.9)
+
+
+# -- a refusal names the plugin that refuses ------------------------------------------
+
+
+def _iforest_bad_seed(states):
+    from ioda.plugins.detectors.iforest import IForest
+
+    IForest(seed=-1).fit(states())
+
+
+def _learned_bad_lr(states):
+    from ioda.plugins.metrics.learned import Learned
+
+    Learned(lr=0.0).fit(states())
+
+
+def _brute_overflowing_history(states):
+    from ioda.plugins.metrics.lp import L2
+    from ioda.plugins.searches.brute import BruteForce
+
+    BruteForce().fit(1e200 * states(), L2().fit(states()))
+
+
+@pytest.mark.parametrize(("refused", "message"), [
+    (_iforest_bad_seed, r"^iforest: seed must be an integer"),
+    (_learned_bad_lr, r"^learned: lr must be a finite number > 0, got 0\.0"),
+    (_brute_overflowing_history, r"^brute: the history spans up to"),
+])
+def test_a_refusal_names_the_plugin_that_refuses(refused, message, random_states):
+    """Mutations: `owner=self` dropped from the seed, `lr` and span checks (the message
+    would no longer say which plugin refused)."""
+    with pytest.raises(ioda.IODAError, match=message):
+        refused(random_states)

@@ -13,9 +13,9 @@ import pytest
 from ioda_public_plugins import LinearScan, MeanDistance, ScaledL1
 
 import ioda
-from ioda.core.checks import parametrize_with_checks
 from ioda.core.plugins import get_plugin_manager
 from ioda.core.synthetic import far_states, trajectories
+from ioda.testing import parametrize_with_checks
 
 PUBLIC = [MeanDistance, ScaledL1, LinearScan]
 

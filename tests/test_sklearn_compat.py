@@ -1,7 +1,7 @@
 """Plugins are scikit-learn estimators: clone, set_params and scikit-learn's applicable checks.
 
 Which of scikit-learn's checks apply, and why the others do not, is documented in
-`ioda.core.checks.sklearn_checks`.
+`ioda.testing.estimators.sklearn_checks`.
 """
 
 import numpy as np
@@ -10,8 +10,8 @@ from sklearn.base import clone
 
 import ioda
 from ioda.core.cache import key_params
-from ioda.core.checks import parametrize_with_checks
 from ioda.core.synthetic import trajectories
+from ioda.testing import parametrize_with_checks
 
 KINDS = ("detector", "metric", "search")
 PLUGINS = [cls for kind in KINDS for cls in ioda.registry(kind).values()]

@@ -81,3 +81,67 @@ def test_a_native_crash_in_one_job_is_recorded_and_the_sweep_goes_on(tmp_path):
     (error,) = (tmp_path / "sweep").glob("*/error.json")
     assert "signal SIGABRT" in json.loads(error.read_text())["error"]
     assert len(summaries(tmp_path)) == 1  # the knn job ran after the crash
+
+
+# -- the sweep's process: jobs in forked children that start with what earlier jobs imported --
+
+
+def _import_and_note(module, path):
+    import importlib
+
+    path.write_text(json.dumps({"had_it": module in sys.modules}))
+    importlib.import_module(module)
+
+
+def test_a_sweep_process_imports_what_a_job_imported_so_the_next_job_starts_with_it(tmp_path):
+    from ioda.bench.app import in_child
+
+    module = "wave"  # a stdlib module nothing in ioda or its tests imports
+    if module in sys.modules:
+        pytest.skip(f"{module} is already imported in this process")
+    assert in_child(_import_and_note, module, tmp_path / "first.json") == 0
+    assert json.loads((tmp_path / "first.json").read_text()) == {"had_it": False}
+    assert module in sys.modules  # the parent learnt it from the child
+    assert in_child(_import_and_note, module, tmp_path / "second.json") == 0
+    assert json.loads((tmp_path / "second.json").read_text()) == {"had_it": True}
+
+
+def _abort():
+    import faulthandler
+
+    faulthandler.disable()  # pytest's handler would print every thread's stack
+    os.abort()
+
+
+def test_a_job_killed_by_a_signal_returns_minus_the_signal_and_teaches_nothing():
+    import signal
+
+    from ioda.bench.app import in_child
+
+    before = set(sys.modules)
+    assert in_child(_abort) == -signal.SIGABRT
+    assert set(sys.modules) - before <= {"torch"}  # only what every job preloads
+
+
+def _threads_of_a_run(path):
+    import torch
+
+    from ioda.bench.compose import compose
+    from ioda.bench.run import Run
+
+    Run(compose("config", ["condition=rl", "cache_dir=null", *FAST]))
+    path.write_text(str(torch.get_num_threads()))
+
+
+def test_a_job_runs_on_one_torch_thread_though_its_parent_preloaded_torch(tmp_path):
+    import torch
+
+    from ioda.bench.app import in_child
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        assert in_child(_threads_of_a_run, tmp_path / "threads") == 0
+    finally:
+        torch.set_num_threads(threads)
+    assert (tmp_path / "threads").read_text() == "1"

@@ -56,3 +56,39 @@ def test_step_before_reset_is_an_error():
     env = ioda.PartitionedControl(gym.make("Reacher-v5"), ctrl)
     with pytest.raises(ioda.IODAError, match="reset"):
         env.step(np.zeros(1, dtype=np.float32))
+
+
+# -- actions outside the env's bounds ------------------------------------------------------
+
+
+def test_out_of_bounds_actions_are_clipped_and_counted_or_refused():
+    import gymnasium as gym
+
+    class Line(gym.Env):
+        observation_space = gym.spaces.Box(-9.0, 9.0, shape=(2,))
+        action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,))
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return np.zeros(2, dtype=np.float32), {}
+
+        def step(self, action):
+            return np.asarray(action, dtype=np.float32), 0.0, False, False, {}
+
+    ctrl = ioda.Controller(lambda obs: np.array([0.0, 3.0]), ioda.Partition([0], 2), "rl")
+    clipping = ioda.PartitionedControl(Line(), ctrl)
+    clipping.reset(seed=0)
+    obs, *_ = clipping.step([0.5])
+    np.testing.assert_allclose(obs, [0.5, 1.0])
+    assert clipping.clipped_steps == 1
+    strict = ioda.PartitionedControl(Line(), ctrl, clip=False)
+    strict.reset(seed=0)
+    with pytest.raises(ioda.IODAError, match="outside the env's action bounds"):
+        strict.step([0.5])
+
+
+def test_the_wrapper_records_its_clip_choice_for_gymnasiums_spec(line_env):
+    """Mutation: `RecordConstructorArgs.__init__` without `clip` (gymnasium rebuilds the
+    wrapper from these kwargs, `env.spec`; the clip choice would be lost)."""
+    env = line_env(clip=False)
+    assert env._saved_kwargs["clip"] is False

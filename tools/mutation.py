@@ -21,8 +21,9 @@ sample is drawn from the sorted list of all mutant names (``mutmut results --all
 and only those are run (``mutmut run NAME...``). The result goes to
 ``<workdir>/<target>-sample.json`` (the run in ``<workdir>/<target>-sample``) with the
 population size and a 95% Wilson interval for the survival rate. ``--resume`` keeps that
-run, refreshes the tests/test_mutants*.py files and runs again the sampled mutants that
-survived or whose verdicts mutmut reset because their tests changed.
+run, refreshes the target's test files (and tests/conftest.py) from the checkout and runs
+again the sampled mutants that survived or whose verdicts mutmut reset because their tests
+changed.
 
 A mutant is an equivalent one where no input can tell it from the original (a default
 every caller passes anyway, a second validation of validated input); each is matched by
@@ -46,40 +47,39 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-CORE_TESTS = ["tests/test_step.py", "tests/test_mutants.py", "tests/test_mutants_core.py",
-              "tests/test_hardening.py", "tests/test_fitted_quantities.py", "tests/test_cache.py",
-              "tests/test_controller.py", "tests/test_wrapper.py", "tests/test_partition.py",
-              "tests/test_history.py", "tests/test_plugin_params.py", "tests/test_registry.py",
-              "tests/test_policy_files.py", "tests/test_hull_tree.py", "tests/test_public_plugins.py",
-              "tests/test_entry_points.py", "tests/test_minari.py", "tests/test_detection.py",
-              "tests/test_sklearn_compat.py", "tests/test_plugin_contracts.py",
-              "tests/test_mutants_packages.py"]
+CORE_TESTS = ["tests/test_step.py", "tests/test_build.py", "tests/test_fitted_quantities.py",
+              "tests/test_cache.py", "tests/test_controller.py", "tests/test_wrapper.py",
+              "tests/test_partition.py", "tests/test_history.py", "tests/test_episode.py",
+              "tests/test_expectation.py", "tests/test_plugin_params.py", "tests/test_registry.py",
+              "tests/test_policy_files.py", "tests/test_hull_tree.py",
+              "tests/test_public_plugins.py", "tests/test_entry_points.py", "tests/test_minari.py",
+              "tests/test_detection.py", "tests/test_sklearn_compat.py",
+              "tests/test_plugin_contracts.py"]
 PLUGIN_TESTS = ["tests/test_plugin_contracts.py", "tests/test_plugin_params.py",
-                "tests/test_fitted_quantities.py", "tests/test_pyod_adapter.py",
-                "tests/test_deep_svdd.py", "tests/test_learned_metric.py", "tests/test_step.py",
-                "tests/test_cache.py", "tests/test_mutants_core.py", "tests/test_hull_tree.py",
-                "tests/test_detector_kernels.py", "tests/test_sklearn_compat.py",
-                "tests/test_public_plugins.py", "tests/test_mutants_packages.py"]
+                "tests/test_fitted_quantities.py",
+                "tests/test_pyod_adapter.py", "tests/test_deep_svdd.py",
+                "tests/test_learned_metric.py", "tests/test_faiss.py", "tests/test_mahalanobis.py",
+                "tests/test_step.py", "tests/test_build.py", "tests/test_cache.py",
+                "tests/test_hull_tree.py", "tests/test_detector_kernels.py",
+                "tests/test_sklearn_compat.py", "tests/test_public_plugins.py"]
+STATS_TESTS = ["tests/test_stats.py", "tests/test_report.py"]
 
 # target: (files to mutate, tests that must kill their mutants, only mutants of these functions)
 TARGETS: dict[str, tuple[list[str], list[str], list[str] | None]] = {
     "step": (["ioda/core/step.py"],
-             ["tests/test_step.py", "tests/test_mutants.py", "tests/test_mutants_core.py",
-              "tests/test_fitted_quantities.py", "tests/test_public_plugins.py",
-              "tests/test_hull_tree.py"], None),
+             ["tests/test_step.py", "tests/test_build.py", "tests/test_fitted_quantities.py",
+              "tests/test_public_plugins.py", "tests/test_hull_tree.py"], None),
     "controller": (["ioda/core/controller.py"],
-                   ["tests/test_controller.py", "tests/test_mutants_core.py", "tests/test_hardening.py",
-                    "tests/test_wrapper.py"], None),
-    "cache": (["ioda/core/cache.py"],
-              ["tests/test_cache.py", "tests/test_mutants.py", "tests/test_mutants_core.py"], None),
-    "pour_error": (["ioda/tasks/pour/env.py"], ["tests/test_mutants_core.py"], ["pour_error"]),
-    "stats": (["ioda/report/stats.py"],
-              ["tests/test_mutants.py", "tests/test_mutants_core.py", "tests/test_report.py"], None),
+                   ["tests/test_controller.py", "tests/test_wrapper.py"], None),
+    "cache": (["ioda/core/cache.py"], ["tests/test_cache.py"], None),
+    "pour_error": (["ioda/tasks/pour/beads.py"], ["tests/tasks/test_pour_measures.py"], ["pour_error"]),
+    "stats": (["ioda/stats/ttest.py", "ioda/stats/intervals.py", "ioda/stats/pearson.py"],
+              STATS_TESTS, None),
     "core": (["ioda/core/*"], CORE_TESTS, None),
     "plugins": (["ioda/plugins/*"], PLUGIN_TESTS, None),
     "report": (["ioda/report/*"],
-               ["tests/test_report.py", "tests/test_mutants.py", "tests/test_mutants_core.py",
-                "tests/test_hardening.py", "tests/test_mutants_packages.py"], None),
+               ["tests/test_report.py", "tests/test_leaderboard.py"],
+               None),
 }
 
 KILLED = {"killed", "timeout", "segfault"}  # mutmut's names: a test failed, hung or crashed
@@ -302,9 +302,9 @@ def run_sample(target: str, workdir: Path, children: int, size: int, seed: int,
     """Run a seeded random sample of `size` of the mutants of `target`, and estimate its rate.
 
     With `resume`, the mutants and test stats of the last sampled run are kept, the
-    tests/test_mutants*.py files are refreshed from the checkout (mutmut collects the
-    stats of new or changed tests), and only the sampled mutants not yet checked or
-    surviving are run: a grown sample, or the survivors again against new tests.
+    target's test files and tests/conftest.py are refreshed from the checkout (mutmut
+    collects the stats of new or changed tests), and only the sampled mutants not yet
+    checked or surviving are run: a grown sample, or the survivors again against new tests.
     """
     mutate, tests, functions = TARGETS[target]
     here = workdir / f"{target}-sample"
@@ -312,9 +312,11 @@ def run_sample(target: str, workdir: Path, children: int, size: int, seed: int,
     if resume:
         if not (here / "mutants" / "mutmut-stats.json").exists():
             raise SystemExit(f"{target}: nothing to resume in {here}")
-        tests = [t for t in tests if (here / t).exists()]
-        for path in ROOT.glob("tests/test_mutants*.py"):
-            shutil.copy2(path, here / "tests" / path.name)
+        tests = [t for t in tests if (ROOT / t).exists()]
+        for name in [*tests, "tests/conftest.py"]:
+            (here / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, here / name)
+        (here / "setup.cfg").write_text(config(mutate, tests, DESELECT))
     elif again:
         tests = prepare(here, mutate, tests)
         # generate every mutant and collect the test stats; a name matching no mutant stops
@@ -385,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
                              "needs a green selection); repeat for several")
     parser.add_argument("--resume", action="store_true",
                         help="with --sample: keep the last sampled run, refresh the "
-                             "tests/test_mutants*.py files, run what is not yet killed")
+                             "target's test files, run what is not yet killed")
     args = parser.parse_args(argv)
     DESELECT[:] = args.deselect
     args.workdir.mkdir(parents=True, exist_ok=True)

@@ -11,105 +11,40 @@ from __future__ import annotations
 import logging
 import sys
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import hydra
-import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig, OmegaConf
-from tqdm.auto import tqdm
+from omegaconf import DictConfig
 
 from ioda.bench.configs import (
     BENCH_GROUPS,
-    build_step,
     check_options,
     register_help_resolver,
     register_plugin_configs,
-    user_factory,
 )
 from ioda.bench.help import app_help, wants_help
-from ioda.core.controller import Controller
-from ioda.core.detection import run_detection
-from ioda.core.episode import run_episode
-from ioda.core.plugins import get_plugin
-from ioda.core.results import ERROR_JSON, read_complete, write_error, write_results
-from ioda.core.wrapper import PartitionedControl
+from ioda.bench.run import Run, config_columns, format_summary, job_config
+from ioda.core.results import ERROR_JSON, read_complete, write_error
 
-RUN_OPTIONS = ("resume", "progress")
 log = logging.getLogger("ioda.bench")
-
-
-def config_columns(cfg: DictConfig) -> dict[str, Any]:
-    """The config choices that identify a trial, as result columns.
-
-    Besides the groups, each of the task's ``settings`` keys (nav2d's ``variant``) is a
-    column of its own.
-    """
-    task = get_plugin("task", cfg.task.name)
-    columns: dict[str, Any] = {"task": cfg.task.name}
-    columns.update({key: cfg.task.get(key) for key in task.settings})
-    columns.update({"condition": cfg.condition.name, "detector": cfg.detector.name,
-                    "metric": cfg.metric.name, "search": cfg.search.name,
-                    "user": cfg.user.name, "seed": cfg.seed})
-    return columns
 
 
 def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
     """Run ``cfg.episodes`` episodes and write results into ``out_dir``; returns the summary.
 
-    Everything that can fail on bad input (files, dimensions, names) fails in the
-    task's ``setup``, before the first episode. With ``resume=true``, a complete earlier
-    run of the same config in ``out_dir`` is returned without running again.
+    The job is a [Run][ioda.bench.run.Run]'s [execute][ioda.bench.run.Run.execute]. With
+    ``resume=true``, a complete earlier run of the same config in ``out_dir`` is returned
+    without running again.
     """
     check_options(cfg)
-    config = OmegaConf.to_container(cfg, resolve=True)
-    for key in RUN_OPTIONS:  # how to run, not what: excluded from the identity of a result
-        config.pop(key, None)
-    if cfg.resume and (done := read_complete(out_dir, config)) is not None:
+    if cfg.resume and (done := read_complete(out_dir, job_config(cfg))) is not None:
         log.info("resume: %s already holds complete results; skipped", out_dir)
         return done
-    import torch  # here, not at the top: `ioda-bench --help` stays fast
-
-    torch.set_num_threads(1)
-    task = get_plugin("task", cfg.task.name)()
-    make_user = user_factory(cfg)
-    setup = task.setup(cfg.task)
-    # The first episode's trial builds the user: bad user options fail now, before fitting.
-    task.trial(setup, make_user, np.random.default_rng([int(cfg.seed), 0]), seed=int(cfg.seed),
-               episode=0)
-    step = build_step(cfg, setup.history)
-    columns = config_columns(cfg)
-    if step is not None:  # what really ran: a fallback search, knn on the projection's index
-        provenance = step.provenance
-        columns["search_used"] = provenance["search"]
-        columns["search_fallback"] = provenance["search_fallback"] or ""
-        columns["detector_shares_search"] = provenance["detector_shares_search"]
-    controller = Controller(setup.policy, setup.partition, cfg.condition.name, ioda=step,
-                            failure=setup.failure)
-    env = PartitionedControl(setup.env, controller)
-    rows = []
-    for episode in tqdm(range(cfg.episodes), desc=f"{cfg.task.name}/{cfg.condition.name}",
-                        disable=not cfg.progress):
-        rng = np.random.default_rng([int(cfg.seed), episode])
-        trial = task.trial(setup, make_user, rng, seed=int(cfg.seed), episode=episode)
-        record = run_episode(env, trial.user, setup.max_steps, seed=trial.reset_seed,
-                             options=trial.reset_options, expectation=setup.expectation,
-                             succeeded=trial.succeeded)
-        rows.append({**columns, "episode": episode, **record.summary(),
-                     **task.results(setup, trial, record)})
-    detection = run_detection(rows)  # the run's AUROC, TPR, FPR against the task's oracle labels
-    return write_results(out_dir, [{**row, **detection} for row in rows], config)
-
-
-def format_summary(summary: dict[str, Any]) -> str:
-    """The summary as a two-column markdown table."""
-    lines = ["| metric | value |", "| --- | --- |"]
-    for key, value in summary.items():
-        shown = f"{value:.4g}" if isinstance(value, float) else ("n/a" if value is None else value)
-        lines.append(f"| {key} | {shown} |")
-    return "\n".join(lines)
+    return Run(cfg).execute(out_dir)
 
 
 def _job(cfg: DictConfig, out_dir: str, sweep: bool) -> None:
@@ -131,21 +66,76 @@ def _isolated_job(cfg: DictConfig, out_dir: str) -> None:
 
     The child records Python errors itself; when it dies by a signal or exits without a
     record, the parent writes ``error.json`` naming how it died, and the sweep goes on.
+    The child is forked from a parent that has imported what earlier jobs imported (see
+    [in_child][ioda.bench.app.in_child]), so a job pays for torch, the physics and the
+    plugins' libraries only once per sweep process, not once per job.
     """
-    import multiprocessing
     import signal
 
-    child = multiprocessing.get_context("fork").Process(target=_job, args=(cfg, out_dir, True))
-    child.start()
-    child.join()
-    if child.exitcode == 0 or (Path(out_dir) / ERROR_JSON).exists():
+    code = in_child(_job, cfg, out_dir, True)
+    if code == 0 or (Path(out_dir) / ERROR_JSON).exists():
         return
-    code = child.exitcode
     how = (f"signal {signal.Signals(-code).name}" if code < 0 else f"exit code {code}")
     crash = RuntimeError(f"the job's process died ({how}): a native crash, e.g. an assertion "
                          "in a C or C++ library")
     write_error(out_dir, config_columns(cfg), crash, "")
     log.error("job in %s crashed: %s", out_dir, how)
+
+
+PRELOAD = ("torch",)
+"""Imported by a sweep's process before its first job: every run needs them (a
+[Run][ioda.bench.run.Run] sets torch's threads)."""
+
+
+def in_child(target: Callable[..., Any], *args: Any) -> int:
+    """Run ``target(*args)`` in a forked child process; its exit code (``-N``: killed by signal N).
+
+    The parent imports `PRELOAD` first, and afterwards every module the child imported,
+    in the child's order, so the next child starts with them loaded. Which modules a job
+    needs (the task's physics, a detector's library) is learnt from the jobs, never named
+    here. A module that does not import in the parent is skipped; the next child imports
+    it itself. The child's numbers do not change: it runs the same code on the same
+    modules, only loaded earlier.
+    """
+    import multiprocessing
+
+    _import_all(PRELOAD)
+    context = multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+    child = context.Process(target=_report_imports, args=(send, target, *args))
+    child.start()
+    send.close()  # the child holds the only writer: its end (or death) ends the read
+    try:
+        imported = receive.recv()
+    except Exception:  # noqa: BLE001 - died before reporting (a native crash): nothing learnt
+        imported = []
+    finally:
+        receive.close()
+    child.join()
+    _import_all(imported)
+    return child.exitcode
+
+
+def _report_imports(send, target: Callable[..., Any], *args: Any) -> None:
+    """In the child: run ``target(*args)``, then send the parent the modules it imported."""
+    before = set(sys.modules)
+    try:
+        target(*args)
+    finally:
+        send.send([name for name in list(sys.modules) if name not in before])
+        send.close()
+
+
+def _import_all(names) -> None:
+    import importlib
+
+    for name in names:
+        if name in sys.modules or name.startswith("__"):
+            continue
+        try:
+            importlib.import_module(name)
+        except Exception as exc:  # noqa: BLE001 - not importable by name (made at run time)
+            log.debug("not preloaded: %s (%s: %s)", name, type(exc).__name__, exc)
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")

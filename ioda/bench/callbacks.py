@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Any, ClassVar
@@ -11,7 +10,7 @@ from hydra.core.utils import JobReturn, JobStatus
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-from ioda.core.results import ERROR_JSON
+from ioda.core.results import ERROR_JSON, IncompleteJob, read_job
 
 log = logging.getLogger("ioda.bench")
 
@@ -45,8 +44,8 @@ class SweepFailures(Callback):
         sweep = Path(config.hydra.sweep.dir)
         for path in sorted(sweep.rglob(ERROR_JSON)):
             try:
-                error = json.loads(path.read_text())["error"]
-            except (OSError, ValueError, KeyError):
+                error = read_job(path.parent).error or "unreadable error.json"
+            except (OSError, ValueError, KeyError, IncompleteJob):
                 error = "unreadable error.json"
             SweepFailures.failed.append(f"{path.parent.relative_to(sweep)}: {error}")
         if SweepFailures.failed:

@@ -2,8 +2,15 @@
 
 Detectors, metrics and searches get one node each from their ``__init__`` defaults. A
 task brings its own config folder (``Task.conf_dir``): ``task.yaml`` becomes the node
-``task=<name>``, which also selects the task's default user; every ``user/*.yaml`` is a
-choice of the ``user`` group, and every ``experiment/*.yaml`` a preset.
+``task=<name>``, typed by its defaults ([task_schema][ioda.bench.configs.task_schema]),
+which also selects the task's default user; every ``user/*.yaml`` is a choice of the
+``user`` group, every ``experiment/*.yaml`` a preset, every ``study/*.yaml`` a study
+protocol (``ioda-play +study=<name>``) and ``view.yaml`` the ``view`` of its name.
+
+Task keys in a sweep over tasks: every task declares the keys of
+[COMMON_KEYS][ioda.core.task.COMMON_KEYS] (``max_steps``); a ``task.<key>`` override that
+one task lacks composes, and that task's jobs fail with an error naming the key
+([check_options][ioda.bench.configs.check_options]), while the others run.
 """
 
 from __future__ import annotations
@@ -17,13 +24,15 @@ from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.nodes import AnyNode, BooleanNode, FloatNode, IntegerNode, StringNode
 
 from ioda.core.build import build
 from ioda.core.cache import ArtefactCache
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.plugins import registry
+from ioda.core.plugins import get_plugin, registry
 from ioda.core.step import IODA
-from ioda.core.validation import IODAError
+from ioda.core.task import COMMON_KEYS
 
 PLUGIN_GROUPS = ("detector", "metric", "search")
 USER_KEYS = ("name", "task")  # what a user node says about itself, not passed to its class
@@ -51,11 +60,40 @@ class BenchOptions:
 
 
 def check_options(cfg: DictConfig) -> None:
-    """Refuse option values of the right type but out of range, before any work."""
+    """Refuse what composed but cannot run, before any work.
+
+    Option values of the right type but out of range, and ``task.<key>`` overrides of a
+    key the task's ``task.yaml`` does not declare (they compose, so that a sweep over
+    tasks fails only the jobs of the tasks that lack the key).
+
+    Raises:
+        IODAError: naming the value, or the unknown keys and the task's keys.
+    """
     if cfg.episodes < 1:
         raise IODAError(f"episodes={cfg.episodes} must be a positive integer")
     if cfg.seed < 0:
         raise IODAError(f"seed={cfg.seed} must be a non-negative integer")
+    check_task_keys(cfg.task)
+
+
+def task_keys(task: type) -> list[str]:
+    """The keys a task's config node takes: those its ``task.yaml`` declares, and ``name``."""
+    return [*_yaml(Path(task.conf_dir) / "task.yaml"), "name"]
+
+
+def check_task_keys(node: DictConfig, task: type | None = None) -> None:
+    """Refuse keys of a composed ``task`` node that its task (default: the registered ``node.name``) lacks.
+
+    Raises:
+        IODAError: naming the unknown keys and the keys the task takes.
+    """
+    name = node.name
+    known = task_keys(task if task is not None else get_plugin("task", name))
+    unknown = [key for key in node if key not in known]
+    if unknown:
+        raise IODAError(f"task {name!r} has no key(s) {', '.join(map(repr, unknown))}; its keys: "
+                        f"{', '.join(k for k in known if k != 'name')} (keys every task takes: "
+                        f"{', '.join(COMMON_KEYS)})")
 
 
 def _schema_type(hint: Any) -> Any:
@@ -95,6 +133,27 @@ def plugin_schema(kind: str, name: str, cls: type) -> Any:
     return dataclasses.make_dataclass(f"{kind}_{name}_config", fields)
 
 
+_VALUE_NODES = {bool: BooleanNode, int: IntegerNode, float: FloatNode, str: StringNode}
+
+
+def task_schema(name: str, conf_dir: str | Path) -> DictConfig:
+    """A task's typed config node: ``conf_dir/task.yaml``'s keys, each typed by its default.
+
+    An int default takes integers, a float default numbers, a bool default booleans, a
+    string default strings; a ``null``, list or mapping default takes any value. A value
+    of the wrong type (``task.max_steps=abc``) is then Hydra's error at compose. The node
+    is open (not in struct mode): a key it lacks composes, and
+    [check_task_keys][ioda.bench.configs.check_task_keys] refuses it in the job.
+    """
+    values = _yaml(Path(conf_dir) / "task.yaml")
+    node = {key: value if isinstance(value, list | dict) else _VALUE_NODES.get(type(value), AnyNode)(value)
+            for key, value in values.items()}
+    node["name"] = StringNode(name)
+    schema = OmegaConf.create(node)
+    OmegaConf.set_struct(schema, False)
+    return schema
+
+
 def _yaml(path: Path) -> dict[str, Any]:
     node = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
     if not isinstance(node, dict):
@@ -107,8 +166,10 @@ def register_plugin_configs() -> None:
 
     Each plugin node is ``{name: <plugin name>, **<its __init__ defaults>}``, typed by the
     ``__init__`` annotations; overriding a key the plugin does not take, or giving a value
-    of the wrong type, is a Hydra error. Two tasks declaring one user name is
-    an error naming both.
+    of the wrong type, is a Hydra error. Each task brings its node (typed by
+    [task_schema][ioda.bench.configs.task_schema]), users, presets, study protocols and
+    view from its ``conf_dir``. Two tasks declaring one user name is an error naming both.
+    A broken plugin or task is left out (see [ioda.core.plugins][]).
     """
     cs = ConfigStore.instance()
     cs.store(name="bench_options", node=BenchOptions)
@@ -118,8 +179,8 @@ def register_plugin_configs() -> None:
     owners: dict[str, str] = {}
     for name, task in registry("task").items():
         conf = Path(task.conf_dir)
-        node = {"defaults": [{"/user@_global_.user": task.default_user}, "_self_"],
-                **_yaml(conf / "task.yaml"), "name": name}
+        node = OmegaConf.merge({"defaults": [{"/user@_global_.user": task.default_user}, "_self_"]},
+                               task_schema(name, conf))
         cs.store(group="task", name=name, node=node)
         for path in sorted((conf / "user").glob("*.yaml")):
             if path.stem in owners and owners[path.stem] != name:
@@ -128,8 +189,11 @@ def register_plugin_configs() -> None:
             owners[path.stem] = name
             cs.store(group="user", name=path.stem, node={"name": path.stem, "task": name,
                                                          **_yaml(path)})
-        for path in sorted((conf / "experiment").glob("*.yaml")):
-            cs.store(group="experiment", name=path.stem, node=_yaml(path), package="_global_")
+        for group in ("experiment", "study"):
+            for path in sorted((conf / group).glob("*.yaml")):
+                cs.store(group=group, name=path.stem, node=_yaml(path), package="_global_")
+        if (conf / "view.yaml").is_file():
+            cs.store(group="view", name=name, node=OmegaConf.load(conf / "view.yaml"))
 
 
 BENCH_GROUPS = ("condition", "detector", "experiment", "metric", "search", "task", "user")
@@ -170,15 +234,21 @@ def user_factory(cfg: DictConfig):
     Raises [IODAError][ioda.IODAError] when the user belongs to another task, listing
     the run's task's users.
     """
-    from hydra.utils import instantiate
-
     owner = cfg.user.get("task")
     if owner != cfg.task.name:
         raise IODAError(f"task {cfg.task.name!r} has no user {cfg.user.name!r} (that is a "
                         f"{owner} user); {cfg.task.name} users: {', '.join(task_users(cfg.task.name))}")
-    node = OmegaConf.to_container(cfg.user, resolve=True)
-    for key in USER_KEYS:
-        node.pop(key, None)
+    return user_partial(OmegaConf.to_container(cfg.user, resolve=True))
+
+
+def user_partial(node: dict[str, Any]):
+    """A user node (``_target_`` and keyword arguments) as a ``functools.partial`` of its class.
+
+    The node's ``name`` and ``task`` say what the user is, and are not passed to it.
+    """
+    from hydra.utils import instantiate
+
+    node = {key: value for key, value in node.items() if key not in USER_KEYS}
     return instantiate(node, _partial_=True)
 
 

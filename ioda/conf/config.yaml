@@ -46,7 +46,10 @@ hydra:
       == Config groups (group=option) ==
       ${ioda_groups:}
       Each task brings its own users (user=...) and presets (+experiment=...); a plugin's
-      options are its constructor's keyword arguments (detector.quantile=0.95).
+      options are its constructor's keyword arguments (detector.quantile=0.95); a task's
+      are the keys of its task.yaml, typed by their defaults (task.max_steps=100: every
+      task takes max_steps; a key a task lacks fails that task's jobs). --config-dir DIR
+      adds DIR's own experiment/ presets.
 
       == This run's config (--cfg job prints it resolved) ==
       $CONFIG

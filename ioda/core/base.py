@@ -49,7 +49,8 @@ from typing import Any, ClassVar
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from ioda.core.validation import IODAError, as_states, check_fitted, check_fitted_finite, check_float
+from ioda.core.errors import IODAError
+from ioda.core.validation import as_states, check_fitted, check_fitted_finite, check_float
 
 
 class Component(BaseEstimator):
@@ -59,7 +60,7 @@ class Component(BaseEstimator):
         name: the unique name by which configs and
             [`ioda.registry`][ioda.core.plugins.registry] select the plugin.
         test_params: constructor arguments that make the conformance checks of
-            [`ioda.core.checks`][ioda.core.checks] fast (fewer epochs, say); declared by
+            [`ioda.testing`][ioda.testing] fast (fewer epochs, say); declared by
             the plugin so no test special-cases it.
         cosmetic_params: parameters that change how fitting looks (a progress bar), not
             what it produces; left out of the keys of [`ioda.core.cache`][ioda.core.cache].
@@ -276,10 +277,10 @@ class Detector(Component):
             `fit_with_search(X, search)`, `score_from_distances(distances)`, and has an
             int `k`, the number of neighbours `score_from_distances` reads. The step
             then queries once for both the score and the projection.
-        baseline: a reference point that ignores the state on purpose (the built-in
+        baseline: a reference point that ignores D or the state on purpose (the built-in
             `never` and `always`, which bracket a leaderboard). The conformance checks
             that states far from D score higher and are flagged
-            ([ioda.core.checks.detector_checks][]) are not run for it; every other check
+            ([detector_checks][ioda.testing.detectors.detector_checks]) are not run for it; every other check
             is. A real detector leaves it False.
     """
 

@@ -8,10 +8,10 @@ from typing import Any, Literal
 
 from ioda.core.base import Component
 from ioda.core.cache import ArtefactCache, artefact_key, fingerprint, key_params
+from ioda.core.errors import IODAError
 from ioda.core.history import History
 from ioda.core.plugins import create, get_plugin
 from ioda.core.step import IODA, check_history
-from ioda.core.validation import IODAError
 
 log = logging.getLogger("ioda")
 FALLBACK_SEARCH = "brute"

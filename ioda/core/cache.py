@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from ioda.core.base import Component
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.validation import IODAError
 
 log = logging.getLogger("ioda.cache")
 CACHE_VERSION = 1
@@ -74,7 +74,7 @@ class ArtefactCache:
 
         Objects of a class that does not declare `cacheable` are fitted every time. An
         entry that `load` refuses (truncated, corrupt, of an older format, built for
-        another metric: an [`IODAError`][ioda.core.validation.IODAError]) is removed with
+        another metric: an [`IODAError`][ioda.core.errors.IODAError]) is removed with
         a warning and fitted again, so one bad file does not fail every later job.
         """
         if not type(obj).cacheable:

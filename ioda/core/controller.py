@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from ioda.core.errors import IODAError
 from ioda.core.partition import Partition
 from ioda.core.step import IODA
-from ioda.core.validation import IODAError
 
 Policy = Callable[[np.ndarray], np.ndarray]
 CONDITIONS = ("rl", "stop", "ioda")

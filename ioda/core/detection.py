@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import rankdata
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 ORACLE_PREFIX = "oracle_"
 

@@ -33,9 +33,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ioda.core.errors import IODAError
 from ioda.core.expectation import UserEffect
 from ioda.core.history import History
-from ioda.core.validation import IODAError
+from ioda.core.validation import check_int
 
 Features = Callable[[np.ndarray], np.ndarray]
 BANDWIDTHS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
@@ -83,8 +84,7 @@ class PhaseExpectation:
             raise IODAError("the history has no next_states; W(s) needs each state's successor")
         if bandwidth is not None and not bandwidth > 0:
             raise IODAError(f"bandwidth must be positive (or None to choose it), got {bandwidth!r}")
-        if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
-            raise IODAError(f"max_points must be an integer >= 2, got {max_points!r}")
+        check_int("max_points", max_points, low=2)
         self.user_effect = user_effect
         self.features = features if features is not None else (lambda x: x)
         self.dim = history.dim

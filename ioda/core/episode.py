@@ -18,11 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from ioda.core.errors import IODAError
 from ioda.core.expectation import UserExpectation
-from ioda.core.validation import IODAError
+from ioda.core.validation import check_int
 from ioda.core.wrapper import PartitionedControl
-
-ENDS = ("success", "terminated", "truncated", "max_steps", "error")
 
 
 class User:
@@ -130,8 +129,7 @@ def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: in
     if not isinstance(env, PartitionedControl):
         raise IODAError(f"run_episode needs the env wrapped in ioda.PartitionedControl, got "
                         f"{type(env).__name__}")
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer) or max_steps < 1:
-        raise IODAError(f"max_steps must be a positive integer, got {max_steps!r}")
+    check_int("max_steps", max_steps, low=1)
     obs, info = env.reset(seed=seed, options=options)
     user.reset()
     observations, infos = [np.asarray(obs).copy()], [info]

@@ -20,8 +20,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.validation import IODAError
 
 UserEffect = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 

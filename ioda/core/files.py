@@ -13,7 +13,7 @@ from typing import IO
 
 import numpy as np
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 
 def _umask() -> int:
@@ -51,14 +51,19 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) 
 
 
 def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> Path:
-    """Write a matplotlib figure to ``path`` as a PNG, whole or not at all, and close it."""
-    import matplotlib.pyplot as plt
+    """Write a matplotlib figure to ``path`` as a PNG, whole or not at all.
 
+    Draw on a ``matplotlib.figure.Figure`` (no backend is chosen, nothing to close); a
+    figure made by ``pyplot`` is closed after, so pyplot's list of figures does not grow.
+    """
     try:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=dpi, format="png")
     finally:
-        plt.close(fig)
+        if getattr(fig.canvas, "manager", None) is not None:  # a pyplot figure
+            import matplotlib.pyplot as plt
+
+            plt.close(fig)
     return Path(path)
 
 

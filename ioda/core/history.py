@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ioda.core.errors import IODAError
 from ioda.core.files import atomic_write, read_npz
-from ioda.core.validation import IODAError, as_states
+from ioda.core.validation import as_states, check_int
 
 _FIELDS = ("states", "episode_ids", "next_states", "actions")
 
@@ -81,10 +82,18 @@ class History:
         """How many distinct episodes the history holds."""
         return len(np.unique(self.episode_ids))
 
+    def episode_rows(self, episode: int) -> np.ndarray:
+        """Row indices of ``episode``, in order; an error naming the episodes there are."""
+        rows = np.flatnonzero(self.episode_ids == episode)
+        if not len(rows):
+            ids = np.unique(self.episode_ids)
+            raise IODAError(f"episode {episode!r} is not in D: its episodes are "
+                            f"{ids.min()}..{ids.max()} ({len(ids)} in all)")
+        return rows
+
     def first_episodes(self, n: int) -> History:
         """The rows of the first ``n`` distinct episodes (in order of appearance)."""
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-            raise IODAError(f"first_episodes needs a positive number of episodes, got {n!r}")
+        check_int("n (a positive number of episodes)", n, low=1, owner="History.first_episodes")
         _, first = np.unique(self.episode_ids, return_index=True)
         keep = np.isin(self.episode_ids, self.episode_ids[np.sort(first)[:n]])
         return History(*(None if a is None else a[keep] for a in

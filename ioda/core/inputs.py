@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.validation import IODAError
+from ioda.core.validation import check_int
 
 
 def require_file(value: str | None, default: Path, what: str, command: str) -> Path:
@@ -21,6 +22,4 @@ def load_history(value: str | None, default: Path, command: str, rollouts: int |
     history = History.load(require_file(value, default, "history", command))
     if rollouts is None:
         return history
-    if not isinstance(rollouts, int) or rollouts < 1:
-        raise IODAError(f"task.history_rollouts={rollouts!r} must be a positive integer or null")
-    return history.first_episodes(rollouts)
+    return history.first_episodes(check_int("task.history_rollouts (or null)", rollouts, low=1))

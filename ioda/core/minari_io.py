@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.validation import IODAError
 
 
 def _minari():

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
+from ioda.core.validation import check_int, check_ints
 
 
 @dataclass(frozen=True)
@@ -29,8 +30,7 @@ class Partition:
     robot_axes: Sequence[int] | None = None
 
     def __post_init__(self):
-        if not isinstance(self.action_dim, int | np.integer) or self.action_dim < 1:
-            raise IODAError(f"action_dim must be a positive integer, got {self.action_dim!r}")
+        check_int("action_dim", self.action_dim, low=1)
         user = self._axes(self.user_axes, "user_axes")
         robot = (
             tuple(a for a in range(self.action_dim) if a not in user)
@@ -48,11 +48,7 @@ class Partition:
     def _axes(self, axes, label) -> tuple[int, ...]:
         if isinstance(axes, str | bytes) or not isinstance(axes, Sequence | np.ndarray):
             raise IODAError(f"{label} must be a sequence of integer axes, got {axes!r}")
-        bad = [a for a in axes if isinstance(a, bool | np.bool_) or not isinstance(a, int | np.integer)]
-        if bad:
-            raise IODAError(f"{label} must hold integer axes, got {list(axes)!r} ({bad[0]!r} is "
-                            f"{type(bad[0]).__name__}); nothing is rounded or parsed")
-        out = tuple(int(a) for a in axes)
+        out = check_ints(label, axes)  # integers only: nothing is rounded or parsed
         bad = [a for a in out if not 0 <= a < self.action_dim]
         if bad:
             raise IODAError(f"{label} {bad} out of range; valid axes are 0..{self.action_dim - 1}")

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from ioda.core.errors import IODAError
 from ioda.core.sac_actor import SACActor
-from ioda.core.validation import IODAError
 
 MAX_FILE_BYTES = 1 << 30
 """The largest policy zip read, on disk."""

@@ -1,4 +1,10 @@
-"""Per-trial results and their summary, written whole or not at all."""
+"""Per-trial results and their summary, written whole or not at all, and read back.
+
+A job folder holds ``results.csv`` (one row per trial), ``trajectories.npz`` (each trial's
+arrays, named ``<key>_<trial>``) and, last, ``summary.json``; a failed job holds
+``error.json`` instead. [read_job][ioda.core.results.read_job] is the one reader of a
+job folder; [collect][ioda.core.results.collect] gathers a sweep's jobs into one table.
+"""
 
 from __future__ import annotations
 
@@ -7,17 +13,23 @@ import hashlib
 import io
 import json
 import logging
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ioda.core.files import atomic_write
+from ioda.core.errors import IODAError
+from ioda.core.files import atomic_write, read_npz
+
+if TYPE_CHECKING:  # pandas is imported when a job is read, not with the core
+    import pandas as pd
 
 RESULTS_CSV = "results.csv"
 SUMMARY_JSON = "summary.json"
 ARRAYS_NPZ = "trajectories.npz"
 ERROR_JSON = "error.json"
+STUDY_JSON = "study.json"  # marks a study folder (ioda-play +study=...): protocol and state
 log = logging.getLogger("ioda.bench")
 
 
@@ -142,3 +154,128 @@ def write_error(out_dir: str | Path, columns: dict[str, Any], error: BaseExcepti
     record = {"columns": columns, "error": f"{type(error).__name__}: {error}", "traceback": trace}
     text = json.dumps(record, indent=2, default=str)
     atomic_write(Path(out_dir) / ERROR_JSON, lambda f: f.write(text.encode()))
+
+
+class IncompleteJob(IODAError):
+    """A job folder whose files are not whole, or that holds no job; ``reason`` says why."""
+
+    def __init__(self, folder: Path, reason: str):
+        super().__init__(f"{str(folder)!r}: {reason}")
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class Job:
+    """One job folder, read back whole.
+
+    Attributes:
+        folder: the job's folder.
+        rows: one row per trial (``results.csv``); a failed job: one row of the config
+            columns it had and its ``error``.
+        summary: ``summary.json``'s summary (None for a failed job).
+        config: the config the job ran with (None for a failed job).
+        error: the failed job's error (``"Type: message"``), None for a finished job.
+    """
+
+    folder: Path
+    rows: pd.DataFrame
+    summary: dict[str, Any] | None
+    config: dict[str, Any] | None
+    error: str | None = None
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every array of ``trajectories.npz`` by its stored name (``<key>_<trial>``);
+        none for a failed job. Read without unpickling."""
+        if self.error is not None:
+            return {}
+        return read_npz(self.folder / ARRAYS_NPZ, "trajectories")
+
+    def trial_arrays(self) -> list[dict[str, np.ndarray]]:
+        """Each trial's arrays by key (``trajectory``, ``flags``, ...), trial by trial."""
+        trials: list[dict[str, np.ndarray]] = [{} for _ in range(len(self.rows))]
+        for name, value in self.arrays().items():
+            key, _, index = name.rpartition("_")
+            if key and index.isdigit() and int(index) < len(trials):
+                trials[int(index)][key] = value
+        return trials
+
+
+def read_job(folder: str | Path) -> Job:
+    """The job in ``folder``: a finished one (its files whole) or a failed one.
+
+    Raises:
+        IncompleteJob: the folder holds neither ``summary.json`` nor ``error.json``, or a
+            finished job's files are not whole ([job_problem][ioda.core.results.job_problem]).
+        OSError, ValueError: a file cannot be read or parsed.
+    """
+    import pandas as pd
+
+    folder = Path(folder)
+    if (folder / SUMMARY_JSON).exists():
+        problem = job_problem(folder)
+        if problem is not None:
+            raise IncompleteJob(folder, problem)
+        document = json.loads((folder / SUMMARY_JSON).read_text())
+        return Job(folder, pd.read_csv(folder / RESULTS_CSV), document["summary"],
+                   document.get("config"))
+    if (folder / ERROR_JSON).exists():
+        record = json.loads((folder / ERROR_JSON).read_text())
+        rows = pd.DataFrame([{**record["columns"], "error": record["error"]}])
+        return Job(folder, rows, None, None, record["error"])
+    raise IncompleteJob(folder, f"holds no job: neither {SUMMARY_JSON} nor {ERROR_JSON}")
+
+
+def job_dirs(root: str | Path) -> list[Path]:
+    """Every directory under ``root`` (itself included) that holds a finished or failed job."""
+    root = Path(root)
+    found = {p.parent for name in (SUMMARY_JSON, ERROR_JSON) for p in root.rglob(name)}
+    return sorted(found)
+
+
+def read_jobs(root: str | Path, skipped: list[str] | None = None) -> list[Job]:
+    """Every readable job under ``root``, in folder order.
+
+    A job whose files are unreadable or not whole is left out and listed in ``skipped``
+    (its folder relative to ``root``, and the reason), so one broken job does not hide
+    the others.
+    """
+    import pandas as pd
+
+    root = Path(root)
+    jobs = []
+    for folder in job_dirs(root):
+        try:
+            jobs.append(read_job(folder))
+        except (OSError, ValueError, KeyError, TypeError, pd.errors.ParserError) as exc:
+            if skipped is not None:
+                skipped.append(f"{job_name(folder, root)}: {getattr(exc, 'reason', exc)}")
+    return jobs
+
+
+def job_name(folder: Path, root: Path) -> str:
+    """A job's name in a collected table: its folder relative to ``root`` (``.`` for root)."""
+    return str(folder.relative_to(root)) if folder != root else "."
+
+
+def collect(root: str | Path, skipped: list[str] | None = None) -> pd.DataFrame:
+    """One row per trial of every complete job under ``root``, plus one row per failed job.
+
+    The first column, ``job``, names each row's job folder relative to ``root``. A
+    failed job's row carries the config choices it had and its ``error``; unreadable jobs
+    are left out and listed in ``skipped`` ([read_jobs][ioda.core.results.read_jobs]).
+
+    Raises:
+        FileNotFoundError: no job under ``root`` could be read.
+    """
+    import pandas as pd
+
+    root = Path(root)
+    frames = []
+    for job in read_jobs(root, skipped):
+        frame = job.rows.copy()
+        frame.insert(0, "job", job_name(job.folder, root))
+        frames.append(frame)
+    if not frames:
+        raise FileNotFoundError(f"no readable job results (summary.json or error.json) under "
+                                f"{str(root)!r}")
+    return pd.concat(frames, ignore_index=True)

@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 
 def _leaky_relu(x: np.ndarray) -> np.ndarray:

@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from ioda.core.base import Detector, Metric, Search, takes_check_input
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.validation import IODAError, as_states, is_fitted
+from ioda.core.validation import as_states, is_fitted
 
 
 def check_history(history) -> History:

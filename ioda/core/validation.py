@@ -1,5 +1,9 @@
 """Input checks shared by every component: states are finite float arrays of a known width,
-and plugin parameters have the type and range they declare, checked before any native call.
+plugin parameters have the type and range they declare, and fitted quantities are finite,
+checked before any native call.
+
+The error types live in [ioda.core.errors][] and the overflow-safe statistics in
+[ioda.core.numerics][].
 """
 
 from __future__ import annotations
@@ -10,21 +14,15 @@ from typing import Any
 
 import numpy as np
 from scipy.sparse import issparse
-from sklearn.exceptions import NotFittedError as _SklearnNotFittedError
+
+from ioda.core.errors import IODAError, NotFittedError, owner_prefix
+
+__all__ = [
+    "SEED_MAX", "as_states", "check_bool", "check_fitted", "check_fitted_finite", "check_float",
+    "check_int", "check_ints", "check_seed", "check_str", "is_fitted",
+]
 
 _SMALL = 64  # arrays up to this size take the fast finiteness check
-
-
-class IODAError(ValueError):
-    """Raised for bad input to any ioda component; the message names the value and what is accepted."""
-
-
-class NotFittedError(IODAError, _SklearnNotFittedError, RuntimeError):
-    """Raised when a component is used before `fit`.
-
-    It is also scikit-learn's `NotFittedError`, so code written for scikit-learn
-    estimators catches it.
-    """
 
 
 def as_states(X, dim: int | None = None, *, name: str = "states", min_rows: int = 1) -> np.ndarray:
@@ -101,7 +99,7 @@ def is_fitted(obj, attribute: str | None = None) -> bool:
 
 
 def check_fitted(obj, attribute: str | None = None) -> None:
-    """Raise [`NotFittedError`][ioda.core.validation.NotFittedError] unless `obj` is fitted.
+    """Raise [`NotFittedError`][ioda.core.errors.NotFittedError] unless `obj` is fitted.
 
     See [`is_fitted`][ioda.core.validation.is_fitted] for what fitted means.
     """
@@ -117,13 +115,6 @@ def check_fitted(obj, attribute: str | None = None) -> None:
 # scikit-learn's convention: `__init__` only stores, `fit` validates. Every check refuses a
 # bool where a number is asked (True is not 1), and names the owner, the parameter, the
 # value and what is accepted.
-
-
-def _where(owner: Any) -> str:
-    if owner is None:
-        return ""
-    name = owner if isinstance(owner, str) else getattr(type(owner), "name", type(owner).__name__)
-    return f"{name}: "
 
 
 def _is_int(value: Any) -> bool:
@@ -166,7 +157,7 @@ def check_int(name: str, value: Any, *, low: int | None = None, high: int | None
     """
     ok = _is_int(value) and (low is None or value >= low) and (high is None or value <= high)
     if not ok:
-        raise IODAError(f"{_where(owner)}{name} must be an integer {_range(low, high)}".rstrip()
+        raise IODAError(f"{owner_prefix(owner)}{name} must be an integer {_range(low, high)}".rstrip()
                         + f", got {value!r} ({type(value).__name__})")
     return int(value)
 
@@ -190,7 +181,7 @@ def check_float(name: str, value: Any, *, low: float | None = None, high: float 
         ok = value < high if high_open else value <= high
     if not ok:
         accepted = _range(low, high, low_open, high_open)
-        raise IODAError(f"{_where(owner)}{name} must be a finite number {accepted}".rstrip()
+        raise IODAError(f"{owner_prefix(owner)}{name} must be a finite number {accepted}".rstrip()
                         + f", got {value!r} ({type(value).__name__})")
     return float(value)
 
@@ -198,7 +189,7 @@ def check_float(name: str, value: Any, *, low: float | None = None, high: float 
 def check_bool(name: str, value: Any, *, owner: Any = None) -> bool:
     """Return `value` if it is a bool (`True`/`False`, not 0/1 or a string)."""
     if not isinstance(value, bool | np.bool_):
-        raise IODAError(f"{_where(owner)}{name} must be True or False, got {value!r} "
+        raise IODAError(f"{owner_prefix(owner)}{name} must be True or False, got {value!r} "
                         f"({type(value).__name__})")
     return bool(value)
 
@@ -209,7 +200,7 @@ def check_str(name: str, value: Any, *, choices: Iterable[str] | None = None,
     options = None if choices is None else list(choices)
     if not isinstance(value, str) or not value or (options is not None and value not in options):
         accepted = "a non-empty string" if options is None else f"one of {options}"
-        raise IODAError(f"{_where(owner)}{name} must be {accepted}, got {value!r} "
+        raise IODAError(f"{owner_prefix(owner)}{name} must be {accepted}, got {value!r} "
                         f"({type(value).__name__})")
     return value
 
@@ -238,7 +229,7 @@ def check_ints(name: str, value: Any, *, low: int | None = None, high: int | Non
     if not ok:
         what = f"integers {_range(low, high)}".rstrip()
         need = f"a list of {'at least ' + str(min_len) + ' ' if min_len else ''}"
-        raise IODAError(f"{_where(owner)}{name} must be {need}{'distinct ' if distinct else ''}"
+        raise IODAError(f"{owner_prefix(owner)}{name} must be {need}{'distinct ' if distinct else ''}"
                         f"{what}, got {value!r}")
     return tuple(int(v) for v in items)
 
@@ -273,58 +264,5 @@ def check_fitted_finite(what: str, value: Any, *, owner: Any = None, cause: str 
         shown = arr if arr.size <= 6 else f"{int(bad.sum())} of {arr.size} entries bad, e.g. " \
             f"{arr[bad].ravel()[:3]}"
         need = "finite and > 0" if positive else "finite"
-        raise IODAError(f"{_where(owner)}{what} fitted on the history is {shown}; it must be "
+        raise IODAError(f"{owner_prefix(owner)}{what} fitted on the history is {shown}; it must be "
                         f"{need}" + (f": {cause}" if cause else ""))
-
-
-def column_scale(X: np.ndarray) -> np.ndarray:
-    """Per column, a power of two within a factor 2 of its largest magnitude (1 for a zero column).
-
-    Dividing by a power of two is exact in floating point, so statistics computed on
-    `X / column_scale(X)` and scaled back are those of `X` (bit for bit, but for entries
-    1e308 times smaller than the column's largest) wherever `X`'s own computation does
-    not overflow, and finite where it would.
-    """
-    top = np.max(np.abs(X), axis=0) if len(X) else np.zeros(X.shape[1])
-    exponent = np.frexp(top)[1] - 1  # 2**(e-1) <= top < 2**e; 2**e overflows near 1.8e308
-    return np.where(top > 0, np.ldexp(1.0, exponent), 1.0)
-
-
-def safe_mean(X: np.ndarray) -> np.ndarray:
-    """`X.mean(axis=0)` without overflow (a sum of states near 1e308 is inf)."""
-    c = column_scale(X)
-    return (X / c).mean(axis=0) * c
-
-
-def safe_std(X: np.ndarray) -> np.ndarray:
-    """`X.std(axis=0)` without overflow: 1e300-sized states give a finite std, not inf.
-
-    Where `X.std(axis=0)` is finite the result is the same (see
-    [`column_scale`][ioda.core.validation.column_scale]).
-    """
-    c = column_scale(X)
-    return (X / c).std(axis=0) * c
-
-
-def check_span(E: np.ndarray, p: float | None, *, owner: Any = None) -> None:
-    """Refuse an embedded history whose distances overflow float64 under the `p`-norm.
-
-    The largest distance between two states of D is at most the `p`-norm of the span of
-    the embedding (max - min per axis); a search computes `|e - e'|^p` sums, so those
-    must be finite for a threshold or a nearest state to mean anything.
-    """
-    if p is None or len(E) == 0:
-        return
-    with np.errstate(over="ignore", invalid="ignore"):
-        span = np.max(E, axis=0) - np.min(E, axis=0)
-        total = float(np.sum(span**p))
-    if not math.isfinite(total):
-        raise IODAError(
-            f"{_where(owner)}the history spans up to {float(np.max(span)):.3g} along one axis of "
-            f"the metric's embedding, so distances computed as sums of |x - y|^{p:g} overflow "
-            f"float64 (they are finite below about {_OVERFLOW_AT[p] if p in _OVERFLOW_AT else 'a limit'}"
-            "); rescale the states (or use a whitening metric such as mahalanobis)"
-        )
-
-
-_OVERFLOW_AT = {1: "1e308", 2: "1.3e154"}

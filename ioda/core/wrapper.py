@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from ioda.core.controller import Controller
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 log = logging.getLogger("ioda")
 

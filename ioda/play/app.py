@@ -18,32 +18,17 @@ from pathlib import Path
 from typing import Any
 
 import hydra
-from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from ioda.bench.app import format_summary
 from ioda.bench.configs import BENCH_GROUPS, register_help_resolver, register_plugin_configs
 from ioda.bench.help import app_help, wants_help
-from ioda.core.plugins import registry
+from ioda.bench.run import format_summary
 from ioda.play.live import Quit
-from ioda.play.recording import append_episode, episode_row, save_json, save_video, write_job
+from ioda.play.recording import append_episode, episode_row, save_live_files, write_job
 from ioda.play.session import Session
 
 log = logging.getLogger("ioda.play")
-
-
-def register_view_configs() -> None:
-    """A task's own ``view.yaml`` (beside its ``task.yaml``) becomes the ``view`` option of its name.
-
-    The built-in tasks' views are ``ioda/conf/view/<task>.yaml``; a third-party task ships
-    its view in its ``conf_dir``, and ``ioda-play task=<name>`` picks it up.
-    """
-    store = ConfigStore.instance()
-    for name, task in registry("task").items():
-        path = Path(task.conf_dir) / "view.yaml"
-        if path.is_file():
-            store.store(group="view", name=name, node=OmegaConf.load(path))
 
 
 def play(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any] | None:
@@ -69,11 +54,9 @@ def play(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any] | None:
             except Quit:
                 log.info("quit during episode %d: it is not recorded", episode)
                 break
-            rows.append(episode_row(cfg, session.task, session.setup, trial, record, episode=episode,
-                                    step=step, extra={"restarts": live.restarts, **live.stats.columns()}))
-            save_video(live.frames, out / f"video_{episode}.gif", session.video_fps)
-            save_json(out / f"keys_{episode}.json", live.key_log)
-            save_json(out / f"timing_{episode}.json", live.stats.timing())
+            rows.append(episode_row(session.run, trial, record, episode=episode, step=step,
+                                    extra={"restarts": live.restarts, **live.stats.columns()}))
+            save_live_files(out, episode, live, session.video_fps)
             if cfg.append_history:
                 history = append_episode(cfg.append_history, record)
                 log.info("appended the episode to %s (%d episodes)", cfg.append_history,
@@ -104,7 +87,6 @@ def _main(cfg: DictConfig) -> None:
 def main() -> None:
     """Console entry point: register plugin configs, hand over to Hydra."""
     register_plugin_configs()
-    register_view_configs()
     register_help_resolver((*BENCH_GROUPS, "device", "study", "view"))
     if wants_help(sys.argv[1:]):
         print(app_help("play", sys.argv[1:]))

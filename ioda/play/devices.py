@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import pygame
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 KEY_PAIRS: tuple[tuple[str, str], ...] = (
     ("left", "right"), ("down", "up"), ("a", "d"), ("s", "w"), ("j", "l"), ("k", "i"))

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 
 class FakeKeyboard:
@@ -83,13 +83,13 @@ def press_keys(presses: int, gap: tuple[float, float], stop: threading.Event, ti
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point: ``key=value`` ioda-play overrides, plus ``presses=N``."""
+    from ioda.bench.compose import compose
     from ioda.play.app import play
-    from ioda.play.screenshots import compose_play
 
     args = list(sys.argv[1:] if argv is None else argv)
     presses = next((int(a.split("=", 1)[1]) for a in args if a.startswith("presses=")), 40)
     overrides = [a for a in args if not a.startswith("presses=")]
-    cfg = compose_play(["device=keyboard", "participant=latency", "window.video=false", *overrides])
+    cfg = compose("play", ["device=keyboard", "participant=latency", "window.video=false", *overrides])
     out = Path(tempfile.mkdtemp(prefix="ioda-latency-"))
     stop, pressed = threading.Event(), []
     period = 1.0 / 20

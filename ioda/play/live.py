@@ -27,9 +27,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ioda.core.episode import Episode, User, run_episode
+from ioda.core.episode import Episode, User
+from ioda.core.errors import IODAError
 from ioda.core.task import Trial
-from ioda.core.validation import IODAError
 from ioda.play.views import View
 from ioda.play.window import ACCENT, DIM, Window
 
@@ -357,7 +357,6 @@ def drive(env, live: LiveUser, max_steps: int, trial: Trial, expectation=None) -
     """Run one live episode with [ioda.run_episode][]; a restart runs the trial again."""
     while True:
         try:
-            return run_episode(env, live, max_steps, seed=trial.reset_seed, options=trial.reset_options,
-                               expectation=expectation, succeeded=trial.succeeded)
+            return trial.run(env, max_steps, expectation, user=live)
         except Restart:
             log.info("%s: restarted by the person (%d so far)", live.label, live.restarts)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import pygame
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 from ioda.play.live import Quit
 from ioda.play.window import ACCENT, BACKGROUND, DIM, PANEL, TEXT, Window
 

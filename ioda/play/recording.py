@@ -17,16 +17,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from ioda.bench.app import RUN_OPTIONS, config_columns
-from ioda.core.detection import run_detection
+from ioda.bench.run import Run
+from ioda.bench.run import job_config as bench_job_config
+from ioda.bench.run import write_job as bench_write_job
 from ioda.core.episode import Episode
-from ioda.core.files import atomic_path, atomic_write
+from ioda.core.errors import IODAError
+from ioda.core.files import atomic_write
 from ioda.core.history import History
-from ioda.core.results import write_results
-from ioda.core.task import Task, TaskSetup, Trial
-from ioda.core.validation import IODAError
+from ioda.core.task import Trial
+from ioda.core.video import save_video
+
+PLAY_OPTIONS = ("window", "device", "view", "append_history")
+"""How ``ioda-play`` runs (the window, the input device, ...): not part of a job's identity."""
 
 
 def human(participant: Any) -> str:
@@ -36,48 +40,39 @@ def human(participant: Any) -> str:
 
 def job_config(cfg: DictConfig) -> dict[str, Any]:
     """The resolved config that identifies a person's job (how it ran left out, as ioda-bench does)."""
-    config = OmegaConf.to_container(cfg, resolve=True)
-    for key in (*RUN_OPTIONS, "window", "device", "view", "append_history"):
-        config.pop(key, None)
-    return config
+    return bench_job_config(cfg, exclude=PLAY_OPTIONS)
 
 
-def episode_row(cfg: DictConfig, task: Task, setup: TaskSetup, trial: Trial, record: Episode, *,
-                episode: int, step=None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """One results row, as ``ioda-bench`` writes it, with ``user=human:<participant>``.
+def episode_row(run: Run, trial: Trial, record: Episode, *, episode: int, step=None,
+                cfg: DictConfig | None = None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One results row, as ``ioda-bench`` writes it ([Run.row][ioda.bench.run.Run.row]), with
+    ``user=human:<participant>``.
 
     ``step`` is the IODA step that ran (its search is recorded as ioda-bench records it);
-    ``extra`` adds columns (timing, the study's answers).
+    ``cfg`` the config the columns name (default: the run's); ``extra`` adds columns
+    (timing, the study's answers).
     """
-    columns = config_columns(cfg)
-    columns["user"] = human(cfg.participant)
-    if step is not None:  # what really ran, as ioda-bench records it
-        provenance = step.provenance
-        columns["search_used"] = provenance["search"]
-        columns["search_fallback"] = provenance["search_fallback"] or ""
-        columns["detector_shares_search"] = provenance["detector_shares_search"]
-    return {**columns, "episode": episode, **record.summary(), **task.results(setup, trial, record),
-            **(extra or {})}
+    row = run.row(trial, record, episode=episode, step=step, cfg=cfg, extra=extra)
+    row["user"] = human((cfg or run.cfg).participant)
+    return row
 
 
 def write_job(out_dir: str | Path, rows: list[dict[str, Any]], cfg: DictConfig) -> dict[str, Any]:
-    """Write the rows as ioda-bench writes a job: the run's detection columns added, then the files."""
-    detection = run_detection(rows)  # AUROC, TPR, FPR against the task's oracle labels
-    return write_results(out_dir, [{**row, **detection} for row in rows], job_config(cfg))
+    """Write the rows as ioda-bench writes a job ([write_job][ioda.bench.run.write_job])."""
+    return bench_write_job(out_dir, rows, job_config(cfg))
 
 
-def save_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path | None:
-    """Write RGB ``frames`` to a looping GIF at ``fps``; None (nothing written) without frames."""
-    from PIL import Image
+def save_live_files(folder: str | Path, episode: int, live, fps: float) -> None:
+    """A live episode's files beside its job: ``video_<episode>.gif`` (when frames were
+    filmed), ``keys_<episode>.json`` and ``timing_<episode>.json``.
 
-    if not frames:
-        return None
-    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
-                       duration=max(20, round(1000 / fps)), loop=0)
-    return path
+    ``live`` is the episode's [LiveUser][ioda.play.live.LiveUser].
+    """
+    folder = Path(folder)
+    if live.frames:
+        save_video(live.frames, folder / f"video_{episode}.gif", fps)
+    save_json(folder / f"keys_{episode}.json", live.key_log)
+    save_json(folder / f"timing_{episode}.json", live.stats.timing())
 
 
 def save_json(path: str | Path, document: Any) -> Path:

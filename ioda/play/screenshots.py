@@ -17,36 +17,23 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from ioda.core.episode import Episode, run_episode
-from ioda.core.wrapper import PartitionedControl
+from ioda.bench.compose import compose
+from ioda.core.episode import Episode
 from ioda.play.devices import ScriptedDevice, key_log_for
 from ioda.play.questions import Question, ask
 from ioda.play.session import Session
 from ioda.play.window import Window
 
 
-def compose_play(overrides: list[str]) -> DictConfig:
-    """The ``ioda-play`` config with ``overrides``, composed without running the app."""
-    from hydra import compose, initialize_config_module
-
-    from ioda.bench.configs import register_plugin_configs
-
-    register_plugin_configs()
-    with initialize_config_module("ioda.conf", version_base="1.3"):
-        return compose("play", overrides=overrides)
-
-
 def keys_only_user(cfg: DictConfig, episode: int = 0) -> Episode:
     """Trial ``episode`` driven by the task's simulated user with its commands rounded to -1, 0, +1."""
     session = Session(cfg)
     try:
-        trial = session.trial(episode)
+        run = session.run
+        trial = run.trial(episode)
         act = trial.user.act
         trial.user.act = lambda obs, info: np.round(act(obs, info))
-        env = PartitionedControl(session.setup.env, session.controller(cfg.condition.name))
-        return run_episode(env, trial.user, session.setup.max_steps, seed=trial.reset_seed,
-                           options=trial.reset_options, expectation=session.setup.expectation,
-                           succeeded=trial.succeeded)
+        return run.episode(trial, run.env(run.controller()))
     finally:
         session.close()
 
@@ -108,11 +95,11 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     base = ["window.realtime=false", "device=scripted", "participant=docs"]
-    nav2d = compose_play([*base, "task=nav2d", "condition=ioda"])
+    nav2d = compose("play", [*base, "task=nav2d", "condition=ioda"])
     simulated = keys_only_user(nav2d)
     OmegaConf.update(nav2d, "device.log", key_log_for(simulated.user_actions[:, 0]))
     print(shoot(nav2d, round(args.nav2d_step * simulated.steps), args.out / "nav2d.png"))
-    pour = compose_play([*base, "task=pour", f"condition={args.pour_condition}"])
+    pour = compose("play", [*base, "task=pour", f"condition={args.pour_condition}"])
     simulated = keys_only_user(pour)  # the expectation user, its roll commands rounded to keys
     OmegaConf.update(pour, "device.log", key_log_for(simulated.user_actions[:, 0]))
     print(shoot(pour, round(args.pour_step * simulated.steps), args.out / "pour.png"))

@@ -1,9 +1,9 @@
 """One live session: the task's setup, the window, the device and the IODA steps, built once.
 
-Built from an ``ioda-play`` config the way ``ioda-bench`` builds a run (the task plugin's
-``setup``, [user_factory][ioda.bench.configs.user_factory], [build_step][ioda.bench.configs.build_step]),
-then used for every screen of the session: free-play episodes, and a study's practice,
-familiarization replays, conditions and messages.
+Built from an ``ioda-play`` config by the [Run][ioda.bench.run.Run] ``ioda-bench`` builds
+(the same task setup, user factory, IODA steps, controllers and trials), then used for
+every screen of the session: free-play episodes, and a study's practice, familiarization
+replays, conditions and messages.
 """
 
 from __future__ import annotations
@@ -14,21 +14,19 @@ import time
 from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ioda.bench.configs import build_step, user_factory
+from ioda.bench.run import Run
 from ioda.core.controller import Controller
 from ioda.core.episode import Episode, User
+from ioda.core.errors import IODAError
 from ioda.core.history import History
 from ioda.core.partition import Partition
-from ioda.core.plugins import get_plugin
 from ioda.core.step import IODA
 from ioda.core.task import TaskSetup, Trial
-from ioda.core.validation import IODAError
-from ioda.core.wrapper import PartitionedControl
 from ioda.play.live import Finish, LiveUser, Pacing, Painter, Quit, StampedEnv, drive
-from ioda.play.views import View, episode_rows
+from ioda.play.views import View
 from ioda.play.window import ACCENT, DIM, Window
 
 log = logging.getLogger("ioda.play")
@@ -55,14 +53,11 @@ class Session:
     """
 
     def __init__(self, cfg: DictConfig):
-        import torch  # here, not at the top: `ioda-play --help` stays fast
         from hydra.utils import instantiate
 
-        torch.set_num_threads(1)
         self.cfg = cfg
-        self.task = get_plugin("task", cfg.task.name)()
-        self.make_user = user_factory(cfg)
-        self.setup = self.task.setup(cfg.task)
+        self.run = Run(cfg)
+        self.task, self.setup = self.run.task, self.run.setup
         self.view: View = instantiate(cfg.view) if cfg.get("view") is not None else View()
         self.view.prepare(self.setup.env)
         self.pacing = pacing(cfg, self.setup.env)
@@ -71,7 +66,6 @@ class Session:
         self.window = Window(self.device, tuple(w.size), int(w.panel), f"ioda-play: {cfg.task.name}",
                              int(w.font_size))
         self.painter = Painter(self.window, self.view, self.setup.env, str(w.overlay))
-        self._steps: list[tuple[History, IODA]] = []  # the history each step was fitted on
         if os.environ.get("MUJOCO_GL") == "egl" and self.window.driver not in ("dummy", "offscreen"):
             log.warning("MUJOCO_GL=egl with a %s window: Mesa's EGL and an X11 window in one process "
                         "fail with EGL_BAD_ACCESS; if MuJoCo's picture fails, use MUJOCO_GL=glfw",
@@ -86,37 +80,23 @@ class Session:
 
     def step(self, history: History | None = None) -> IODA:
         """The IODA step the config names, fitted on ``history`` (default: the task's D)."""
-        history = self.setup.history if history is None else history
-        for fitted_on, step in self._steps:
-            if fitted_on is history:
-                return step
-        cfg = self.cfg.copy()
-        with open_dict(cfg):
-            cfg.condition = {"name": "ioda"}
-        step = build_step(cfg, history)
-        self._steps.append((history, step))
-        return step
+        return self.run.step(history)
 
     def controller(self, condition: str, history: History | None = None) -> Controller:
         """The controller of ``condition`` (IODA fitted on ``history`` under ``ioda``)."""
-        step = self.step(history) if condition == "ioda" else None
-        return Controller(self.setup.policy, self.setup.partition, condition, ioda=step,
-                          failure=self.setup.failure)
+        return self.run.controller(condition, history)
 
     def trial(self, episode: int, setup: TaskSetup | None = None) -> Trial:
         """The task's trial ``episode`` under the config's seed: the same one ioda-bench runs."""
-        seed = int(self.cfg.seed)
-        return self.task.trial(setup or self.setup, self.make_user, np.random.default_rng([seed, episode]),
-                               seed=seed, episode=episode)
+        return self.run.trial(episode, setup)
 
     # -- screens -----------------------------------------------------------------------
 
     def play(self, trial: Trial, condition: str, label: str, lines: list[str] | None = None,
              history: History | None = None) -> tuple[Episode, LiveUser]:
         """One live episode of ``trial`` under ``condition``; the record and the live user."""
-        controller = self.controller(condition, history)
         stamped = StampedEnv(self.setup.env)
-        env = PartitionedControl(stamped, controller)
+        env = self.run.env(self.controller(condition, history), stamped)
         self.device.bind(len(self.setup.partition.user_axes))
         live = LiveUser(trial.user, self.window, self.painter, stamped, self.pacing, trial, label,
                         lines, self.setup.max_steps)
@@ -160,7 +140,7 @@ class Session:
         if axes == "all":
             part = Partition(user_axes=[*part.user_axes, *part.robot_axes], action_dim=part.action_dim)
         stamped = StampedEnv(setup.env)
-        env = PartitionedControl(stamped, Controller(setup.policy, part, "rl"))
+        env = self.run.env(self.run.controller("rl", setup=setup, partition=part), stamped)
         self.device.bind(len(part.user_axes))
         budget, used, episodes = max(1, round(seconds * self.pacing.rate_hz)), 0, 0
         while used < budget:
@@ -180,16 +160,16 @@ class Session:
     def replay(self, episode: int, lines: list[str] | None = None) -> History:
         """Replay episode ``episode`` of D in the window (its recorded actions); the states shown."""
         history = self.setup.history
-        rows = episode_rows(history, episode)
+        rows = history.episode_rows(episode)
         if history.actions is None:
             raise IODAError("D has no recorded actions, so its rollouts cannot be replayed; record "
                             "the history with actions, or set study.familiarization.episodes: []")
         actions = np.asarray(history.actions[rows], dtype=np.float64)
-        options = self.view.replay_options(self.cfg.task, history, episode)
+        options = self.run.task.replay_options(self.cfg.task, history, episode)
         dim = self.setup.partition.action_dim
         stamped = StampedEnv(self.setup.env)
-        env = PartitionedControl(stamped, Controller(self.setup.policy,
-                                                     Partition(list(range(dim)), dim), "rl"))
+        env = self.run.env(self.run.controller("rl", partition=Partition(list(range(dim)), dim)),
+                           stamped)
         trial = Trial(user=User(), reset_seed=int(self.cfg.seed), reset_options=options)
         live = LiveUser(None, self.window, self.painter, stamped, self.pacing, None,
                         f"replay/{episode}", lines, len(actions))

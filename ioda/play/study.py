@@ -35,14 +35,13 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from ioda.core.controller import CONDITIONS
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.results import job_problem
-from ioda.core.validation import IODAError
+from ioda.core.results import STUDY_JSON, job_problem
 from ioda.play.live import Quit
 from ioda.play.questions import Question, ask
-from ioda.play.recording import episode_row, job_config, save_json, save_video, write_job
+from ioda.play.recording import episode_row, job_config, save_json, save_live_files, write_job
 from ioda.play.session import Session
-from ioda.report.study import STUDY_JSON
 
 log = logging.getLogger("ioda.play")
 PARTICIPANT_JSON = "participant.json"
@@ -272,11 +271,8 @@ def _run(session: Session, cfg: DictConfig, protocol: Protocol, p: int, order: l
                  **{f"q_{k}_s": v for k, v in seconds.items()},
                  "restarts": live.restarts, **live.stats.columns()}
         step = session.step(history) if condition == "ioda" else None
-        row = episode_row(cfg_c, session.task, session.setup, trial, record, episode=0, step=step,
-                          extra=extra)
-        save_video(live.frames, job / "video_0.gif", session.video_fps)
-        save_json(job / "keys_0.json", live.key_log)
-        save_json(job / "timing_0.json", live.stats.timing())
+        row = episode_row(session.run, trial, record, episode=0, step=step, cfg=cfg_c, extra=extra)
+        save_live_files(job, 0, live, session.video_fps)
         save_json(job / "answers.json", {"participant": p, "condition": condition, "position": position,
                                          "scale": protocol.scale, "answers": answers, "seconds": seconds})
         write_job(job, [row], cfg_c)

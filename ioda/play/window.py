@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 import pygame
 
+from ioda.core.errors import IODAError
 from ioda.core.files import atomic_path
-from ioda.core.validation import IODAError
 from ioda.play.devices import CONTROL_KEYS, Device
 
 BACKGROUND = (24, 26, 30)

@@ -11,7 +11,7 @@ import pandas as pd
 
 from ioda.core.files import atomic_write
 from ioda.core.plugins import registry
-from ioda.report.collect import collect
+from ioda.core.results import collect
 from ioda.report.report import write_report
 from ioda.report.study import is_study, write_study_report
 

@@ -7,18 +7,14 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import pandas as pd
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from ioda.core.files import atomic_write, save_figure  # noqa: E402
-from ioda.core.plugins import registry  # noqa: E402
-from ioda.report.aggregate import nested_mean_ci  # noqa: E402
-from ioda.report.leaderboard import REPLICATE  # noqa: E402
-from ioda.report.leaderboard import section as leaderboard_section  # noqa: E402
-from ioda.report.stats import compare, correlation, mean_ci  # noqa: E402
+from ioda.core.files import atomic_write, save_figure
+from ioda.core.plugins import registry
+from ioda.report.leaderboard import REPLICATE
+from ioda.report.leaderboard import section as leaderboard_section
+from ioda.stats import compare, correlation, format_mean_ci, mean_ci, nested_mean_ci
 
 
 @dataclass(frozen=True)
@@ -41,7 +37,6 @@ def task_metrics(task: str) -> tuple[TaskMetrics, list[str]] | None:
     spec = TaskMetrics(main=cls.main_metric, time=cls.time_metric or "steps",
                        lower_is_better=cls.lower_is_better)
     return spec, [*cls.settings, "user"]
-COMBINATION = ["condition", "detector", "metric", "search"]
 
 
 def label(row) -> str:
@@ -49,12 +44,6 @@ def label(row) -> str:
     if row["condition"] != "ioda":
         return str(row["condition"])
     return f"ioda/{row['detector']}/{row['metric']}/{row['search']}"
-
-
-def _fmt(mean: float, half: float, digits: int = 3) -> str:
-    if math.isnan(mean):
-        return "n/a"
-    return f"{mean:.{digits}g}" if math.isnan(half) else f"{mean:.{digits}g} ± {half:.2g}"
 
 
 def _settings(frame: pd.DataFrame, setting: list[str]):
@@ -91,7 +80,7 @@ def combination_table(frame: pd.DataFrame, spec: TaskMetrics) -> str:
     lines = ["| combination | trials | seeds | " + " | ".join(columns) + " |",
              "| --- | --- | --- | " + " | ".join("---" for _ in columns) + " |"]
     for name, group in frame.groupby("label", sort=True):
-        cells = [_fmt(*_mean_ci(group, c)) if c in group else "n/a" for c in columns]
+        cells = [format_mean_ci(*_mean_ci(group, c)) if c in group else "n/a" for c in columns]
         seeds = group[REPLICATE].nunique() if REPLICATE in group else 1
         lines.append(f"| {name} | {len(group)} | {seeds} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -123,7 +112,8 @@ def bar_plot(frame: pd.DataFrame, column: str, title: str, path: Path) -> None:
     """Mean with 95% CI error bars of ``column`` per combination, one horizontal bar each."""
     names = sorted(frame["label"].unique())
     stats_ = [mean_ci(frame.loc[frame["label"] == n, column]) for n in names]
-    fig, ax = plt.subplots(figsize=(6.5, 1.2 + 0.28 * len(names)))
+    fig = Figure(figsize=(6.5, 1.2 + 0.28 * len(names)))
+    ax = fig.subplots()
     ax.barh(range(len(names)), [m for m, _ in stats_],
             xerr=[0 if math.isnan(h) else h for _, h in stats_], capsize=3, color="#4c72b0")
     ax.set_yticks(range(len(names)), names, fontsize=7)
@@ -136,7 +126,8 @@ def bar_plot(frame: pd.DataFrame, column: str, title: str, path: Path) -> None:
 
 def scatter_plot(frame: pd.DataFrame, spec: TaskMetrics, title: str, path: Path) -> None:
     """Expectation deviation against the main metric, one point per trial (the paper's Fig. 6)."""
-    fig, ax = plt.subplots(figsize=(4.5, 3.2))
+    fig = Figure(figsize=(4.5, 3.2))
+    ax = fig.subplots()
     for name, group in frame.groupby("label", sort=True):
         ax.scatter(group[spec.deviation], group[spec.main], s=10, alpha=0.6, label=name)
     ax.set_xlabel("expectation deviation d(W(s), s')")

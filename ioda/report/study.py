@@ -3,7 +3,7 @@
 ``ioda-report STUDY_DIR`` comes here when the folder holds ``study.json``. Every
 condition a participant completed is a job folder with one row (the task's columns, the
 answers as ``q_<id>``, the ``participant`` and the ``position`` in their order). The
-report, with the statistics of the paper ([ioda.report.stats][]: means with 95%
+report, with the statistics of the paper ([ioda.stats][]: means with 95%
 confidence intervals, independent-samples t-tests with JZS Bayes factors, Pearson's r):
 
 * ``likert.png`` (Fig. 3): each question's answers per condition;
@@ -22,20 +22,16 @@ import json
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from ioda.core.errors import IODAError
+from ioda.core.files import atomic_write, save_figure
+from ioda.core.plugins import registry
+from ioda.core.results import STUDY_JSON, collect
+from ioda.stats import compare, correlation, format_mean_ci, format_value, mean_ci
 
-from ioda.core.files import atomic_write, save_figure  # noqa: E402
-from ioda.core.plugins import registry  # noqa: E402
-from ioda.core.validation import IODAError  # noqa: E402
-from ioda.report.collect import collect  # noqa: E402
-from ioda.report.stats import compare, correlation, mean_ci  # noqa: E402
-
-STUDY_JSON = "study.json"
 COLOURS = {"rl": "#c44e52", "stop": "#dd8452", "ioda": "#4c72b0"}
 
 
@@ -44,23 +40,14 @@ def is_study(root: str | Path) -> bool:
     return (Path(root) / STUDY_JSON).is_file()
 
 
-def _fmt(mean: float, half: float) -> str:
-    if math.isnan(mean):
-        return "n/a"
-    return f"{mean:.3g}" if math.isnan(half) else f"{mean:.3g} ± {half:.2g}"
-
-
-def _num(value: float) -> str:
-    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.3g}"
-
-
 def per_condition(frame: pd.DataFrame, column: str, conditions: list[str]) -> str:
     """Markdown: n, mean ± 95% CI and SD of ``column`` per condition."""
     lines = ["| condition | n | mean ± 95% CI | SD |", "| --- | --- | --- | --- |"]
     for c in conditions:
         values = frame.loc[frame["condition"] == c, column].astype(float)
         sd = values.std(ddof=1) if values.notna().sum() > 1 else float("nan")
-        lines.append(f"| {c} | {values.notna().sum()} | {_fmt(*mean_ci(values))} | {_num(sd)} |")
+        lines.append(f"| {c} | {values.notna().sum()} | {format_mean_ci(*mean_ci(values))} | "
+                     f"{format_value(sd)} |")
     return "\n".join(lines)
 
 
@@ -69,8 +56,8 @@ def between(frame: pd.DataFrame, column: str, conditions: list[str]) -> str:
     lines = ["| A | B | mean A | mean B | t | p | BF10 |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for a, b in itertools.combinations(conditions, 2):
         r = compare(frame.loc[frame["condition"] == a, column], frame.loc[frame["condition"] == b, column])
-        lines.append(f"| {a} | {b} | {_num(r.mean_a)} | {_num(r.mean_b)} | {_num(r.t)} | {_num(r.p)} | "
-                     f"{_num(r.bf10)} |")
+        cells = [format_value(v) for v in (r.mean_a, r.mean_b, r.t, r.p, r.bf10)]
+        lines.append(f"| {a} | {b} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -83,7 +70,8 @@ def _save(fig, path: Path) -> Path:
 def likert_plot(frame: pd.DataFrame, questions: list[dict], conditions: list[str], scale: int,
                 path: Path) -> Path:
     """Fig. 3: mean answer with 95% CI per condition, one group of bars per question."""
-    fig, ax = plt.subplots(figsize=(1.8 + 1.6 * len(questions), 3.2))
+    fig = Figure(figsize=(1.8 + 1.6 * len(questions), 3.2))
+    ax = fig.subplots()
     width = 0.8 / len(conditions)
     for k, c in enumerate(conditions):
         stats_ = [mean_ci(frame.loc[frame["condition"] == c, f"q_{q['id']}"]) for q in questions]
@@ -102,7 +90,8 @@ def likert_plot(frame: pd.DataFrame, questions: list[dict], conditions: list[str
 def performance_plot(frame: pd.DataFrame, main: str, time: str, conditions: list[str],
                      path: Path) -> Path:
     """Fig. 4: the main metric (mean, 95% CI) and the time on task (mean, SD) per condition."""
-    fig, axes = plt.subplots(2, 1, figsize=(4.5, 4.6))
+    fig = Figure(figsize=(4.5, 4.6))
+    axes = fig.subplots(2, 1)
     colours = [COLOURS.get(c, "#777777") for c in conditions]
     main_stats = [mean_ci(frame.loc[frame["condition"] == c, main]) for c in conditions]
     axes[0].bar(conditions, [m for m, _ in main_stats], color=colours, capsize=3,
@@ -120,7 +109,8 @@ def performance_plot(frame: pd.DataFrame, main: str, time: str, conditions: list
 def correlation_plot(frame: pd.DataFrame, questions: list[dict], main: str, conditions: list[str],
                      path: Path) -> Path:
     """Fig. 6: each answer against the main metric, one point per participant and condition."""
-    fig, axes = plt.subplots(len(questions), 1, figsize=(4.5, 2.8 * len(questions)), squeeze=False)
+    fig = Figure(figsize=(4.5, 2.8 * len(questions)))
+    axes = fig.subplots(len(questions), 1, squeeze=False)
     rng = np.random.default_rng(0)
     for ax, q in zip(axes[:, 0], questions, strict=True):
         column = f"q_{q['id']}"
@@ -137,7 +127,8 @@ def correlation_plot(frame: pd.DataFrame, questions: list[dict], main: str, cond
             ax.plot(xs, slope * xs + intercept, color="#333333", lw=1)
         ax.set_xlabel(f"{q['id']} (answer)")
         ax.set_ylabel(main)
-        ax.set_title(f"{q['id']} vs {main}: r = {_num(r)}, p = {_num(p)}, n = {n}", fontsize=9)
+        ax.set_title(f"{q['id']} vs {main}: r = {format_value(r)}, p = {format_value(p)}, n = {n}",
+                     fontsize=9)
         ax.legend(fontsize=7)
     return _save(fig, path)
 
@@ -199,10 +190,10 @@ def write_study_report(root: str | Path, out_dir: str | Path | None = None) -> P
               "| question | Pearson r with " + main + " | p | n |", "| --- | --- | --- | --- |"]
     for q in questions:
         r, p, n = correlation(frame[f"q_{q['id']}"], frame[main])
-        parts.append(f"| {q['id']} | {_num(r)} | {_num(p)} | {n} |")
+        parts.append(f"| {q['id']} | {format_value(r)} | {format_value(p)} | {n} |")
     parts += ["", f"### {main} by position in the order", "", "| position | n | mean ± 95% CI |",
               "| --- | --- | --- |"]
     for position, group in frame.groupby("position"):
-        parts.append(f"| {int(position)} | {len(group)} | {_fmt(*mean_ci(group[main]))} |")
+        parts.append(f"| {int(position)} | {len(group)} | {format_mean_ci(*mean_ci(group[main]))} |")
     text = "\n".join(parts) + "\n"
     return atomic_write(out / "report.md", lambda f: f.write(text.encode()))

@@ -13,16 +13,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 @pytest.fixture
 def compose_play(tmp_path):
     """Compose the ioda-play config (no waiting for ticks; a cache in tmp_path)."""
-    from hydra import compose, initialize_config_module
-
-    from ioda.bench.configs import register_plugin_configs
-
-    register_plugin_configs()
+    from ioda.bench.compose import compose
 
     def make(*overrides):
-        with initialize_config_module("ioda.conf", version_base="1.3"):
-            return compose("play", overrides=[f"cache_dir={tmp_path / 'cache'}", "window.realtime=false",
-                                              *overrides])
+        return compose("play", [f"cache_dir={tmp_path / 'cache'}", "window.realtime=false", *overrides])
 
     return make
 

@@ -6,8 +6,7 @@ import pytest
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-from ioda.core.validation import IODAError
-from ioda.play import app
+from ioda.core.errors import IODAError
 from ioda.play.devices import Device
 from ioda.play.study import Protocol
 from ioda.play.views import View
@@ -27,17 +26,35 @@ def test_each_task_gets_its_own_view(compose_play, task):
     assert isinstance(view, View) and type(view) is not View
 
 
+def test_the_pour_view_draws_the_pour_tasks_bin_target(compose_play):
+    from ioda.tasks.pour.model import BIN_TARGET_G
+
+    assert instantiate(compose_play("task=pour").view).target_g == BIN_TARGET_G
+
+
 def test_a_tasks_own_view_yaml_becomes_its_view_option(tmp_path, monkeypatch):
     from hydra.core.config_store import ConfigStore
 
-    (tmp_path / "view.yaml").write_text("_target_: ioda.play.views.View\n")
+    from ioda.bench import configs
+
+    conf = tmp_path / "conf"
+    (conf / "user").mkdir(parents=True)
+    (conf / "task.yaml").write_text("max_steps: 5\n")
+    (conf / "user" / "fake_user.yaml").write_text("_target_: ioda.User\n")
+    (conf / "view.yaml").write_text("_target_: ioda.play.views.View\n")
 
     class Fake:
-        conf_dir = tmp_path
+        conf_dir = conf
+        default_user = "fake_user"
 
-    monkeypatch.setattr(app, "registry", lambda kind: {"fake_task": Fake})
-    app.register_view_configs()
-    assert ConfigStore.instance().repo["view"]["fake_task.yaml"].node._target_ == "ioda.play.views.View"
+    monkeypatch.setattr(configs, "registry", lambda kind: {"fake_task": Fake} if kind == "task" else {})
+    repo = ConfigStore.instance().repo
+    try:
+        configs.register_plugin_configs()
+        assert repo["view"]["fake_task.yaml"].node._target_ == "ioda.play.views.View"
+    finally:  # leave no fake task behind for the tests that list the task group
+        for group, name in (("task", "fake_task"), ("user", "fake_user"), ("view", "fake_task")):
+            repo.get(group, {}).pop(f"{name}.yaml", None)
 
 
 @pytest.mark.parametrize("study", STUDIES)

@@ -5,7 +5,7 @@ from collections import Counter
 
 import pytest
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 from ioda.play.study import latin_square, order_for, orders
 
 

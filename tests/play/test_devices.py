@@ -4,7 +4,7 @@ import numpy as np
 import pygame
 import pytest
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 from ioda.play.devices import GamepadDevice, KeyboardDevice, ScriptedDevice, dead_zone, load_key_log
 from ioda.play.window import Window
 

@@ -19,21 +19,15 @@ FAST = ["task=nav2d", "detector=knn", "search=kdtree", "task.history_rollouts=40
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     """A nav2d episode played through the window from the key log of a simulated person with keys only."""
-    from hydra import compose, initialize_config_module
-
-    from ioda.bench.configs import register_plugin_configs
+    from ioda.bench.compose import compose
 
     tmp = tmp_path_factory.mktemp("nav2d")
-    register_plugin_configs()
-    with initialize_config_module("ioda.conf", version_base="1.3"):
-        cfg = compose("play", overrides=[f"cache_dir={tmp / 'cache'}", "window.realtime=false", *FAST])
+    cfg = compose("play", [f"cache_dir={tmp / 'cache'}", "window.realtime=false", *FAST])
     simulated = keys_only_user(cfg)
     log = key_log_for(simulated.user_actions[:, 0])
     (tmp / "script.json").write_text(json.dumps(log))
-    with initialize_config_module("ioda.conf", version_base="1.3"):
-        cfg = compose("play", overrides=[f"cache_dir={tmp / 'cache'}", "window.realtime=false", *FAST,
-                                         f"device.log={tmp / 'script.json'}",
-                                         f"append_history={tmp / 'mine.npz'}"])
+    cfg = compose("play", [f"cache_dir={tmp / 'cache'}", "window.realtime=false", *FAST,
+                           f"device.log={tmp / 'script.json'}", f"append_history={tmp / 'mine.npz'}"])
     summary = play(cfg, tmp / "job")
     return simulated, log, summary, tmp
 

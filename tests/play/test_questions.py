@@ -3,7 +3,7 @@
 import pygame
 import pytest
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 from ioda.play.devices import ScriptedDevice
 from ioda.play.live import Quit
 from ioda.play.questions import Question, _draw, ask

@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from ioda.core.errors import IODAError
 from ioda.core.history import History
 from ioda.core.results import job_problem
-from ioda.core.validation import IODAError
 from ioda.play.study import run_participant
 from ioda.report.cli import main as report_main
 
@@ -36,23 +36,19 @@ def script(quit_at: str | None = None) -> list[dict]:
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     """Participants 0 and 1 of the demo_nav2d protocol; participant 1 quits once and resumes."""
-    from hydra import compose, initialize_config_module
-
-    from ioda.bench.configs import register_plugin_configs
+    from ioda.bench.compose import compose
 
     tmp = tmp_path_factory.mktemp("study")
-    register_plugin_configs()
     logs = {"plain": script(), "quits": script(quit_at="questions/ioda/surprise")}
     for name, log in logs.items():
         (tmp / f"{name}.json").write_text(json.dumps(log))
 
     def cfg(participant, log, *more):
-        with initialize_config_module("ioda.conf", version_base="1.3"):
-            return compose("play", overrides=[
-                "+study=demo_nav2d", f"participant={participant}", f"study.dir={tmp / 'study'}",
-                f"cache_dir={tmp / 'cache'}", "window.realtime=false", "detector=knn",
-                "task.history_rollouts=40", "task.max_steps=30", "study.practice.seconds=1",
-                "device=scripted", f"device.log={tmp / log}.json", *more])
+        return compose("play", [
+            "+study=demo_nav2d", f"participant={participant}", f"study.dir={tmp / 'study'}",
+            f"cache_dir={tmp / 'cache'}", "window.realtime=false", "detector=knn",
+            "task.history_rollouts=40", "task.max_steps=30", "study.practice.seconds=1",
+            "device=scripted", f"device.log={tmp / log}.json", *more])
 
     run_participant(cfg(0, "plain"))
     run_participant(cfg(1, "quits"))  # quits at its first condition's second question

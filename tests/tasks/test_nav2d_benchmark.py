@@ -7,11 +7,10 @@ import json
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_module
 
 import ioda
 from ioda.bench.app import run
-from ioda.bench.configs import register_plugin_configs
+from ioda.bench.compose import compose
 from ioda.core.dynamics import PhaseExpectation
 from ioda.core.policy_files import load_sac_actor
 from ioda.tasks.nav2d import POLICY_SEEDS, VARIANTS, history_path, policy_path
@@ -24,9 +23,7 @@ from ioda.tasks.nav2d.users import sample_subgoals
 
 
 def cfg_of(*overrides):
-    register_plugin_configs()
-    with initialize_config_module("ioda.conf", version_base="1.3"):
-        return compose("config", overrides=["progress=false", "cache_dir=null", *overrides])
+    return compose("config", ["progress=false", "cache_dir=null", *overrides])
 
 
 # -- levels -----------------------------------------------------------------------------
@@ -190,9 +187,7 @@ def test_flagging_every_state_fools_only_the_nearest_neighbour_expectation(tmp_p
 
 @pytest.mark.parametrize("preset", ["leaderboard_nav2d", "leaderboard_nav2d_ci", "paper_nav2d"])
 def test_benchmark_presets_sweep_levels_variants_and_policy_seeds(preset):
-    register_plugin_configs()
-    with initialize_config_module("ioda.conf", version_base="1.3"):
-        cfg = compose("config", overrides=[f"+experiment={preset}"], return_hydra_config=True)
+    cfg = compose("config", [f"+experiment={preset}"], return_hydra_config=True)
     params = cfg.hydra.sweeper.params
     assert {"task.level", "task.variant", "task.policy_seed"} <= set(params)
     assert cfg.metric.name == "l1" and cfg.search.name == "kdtree"

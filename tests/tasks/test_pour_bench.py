@@ -1,4 +1,8 @@
-"""The pour study inside ioda-bench: history, users, expectation, levels, oracles, trials, figures."""
+"""The pour study inside ioda-bench: history, expectation, levels, trials, presets, errors, figures.
+
+The users are tested in test_pour_users.py, the oracles and measures in test_pour_oracles.py,
+every plugin on a pour trial in test_pour_plugins.py.
+"""
 
 from __future__ import annotations
 
@@ -8,20 +12,18 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_module
 
 import ioda
 from ioda.bench.app import run
-from ioda.bench.configs import register_plugin_configs, user_factory
-from ioda.core.controller import Controller
+from ioda.bench.compose import compose
+from ioda.bench.configs import user_factory
 from ioda.tasks.pour import POLICY_SEEDS, history_path
 from ioda.tasks.pour.env import PourEnv, pour_error
 from ioda.tasks.pour.figures import still_runs
 from ioda.tasks.pour.history import WATCHED_EPISODES, bed_carry, episode_goals, watched_episodes
 from ioda.tasks.pour.model import BED_GOAL, BIN_X
 from ioda.tasks.pour.stop import SpillWatch
-from ioda.tasks.pour.task import PARTITION, Pour, PourSetup, user_effect
-from ioda.tasks.pour.users import ExpectationUser, ReactiveUser
+from ioda.tasks.pour.task import Pour, user_effect
 
 CARRY_HISTORY = history_path(0)
 
@@ -38,12 +40,8 @@ SCALARS = {"pour_error", "bin_1_g", "bin_2_g", "bin_3_g", "bin_4_g", "bin_5_g", 
 
 @pytest.fixture
 def cfg_of(tmp_path):
-    register_plugin_configs()
-
     def make(*overrides):
-        with initialize_config_module("ioda.conf", version_base="1.3"):
-            return compose("config", overrides=["task=pour", f"cache_dir={tmp_path / 'cache'}",
-                                                *overrides])
+        return compose("config", ["task=pour", f"cache_dir={tmp_path / 'cache'}", *overrides])
 
     return make
 
@@ -51,31 +49,6 @@ def cfg_of(tmp_path):
 def read_rows(out) -> list[dict]:
     with open(out / "results.csv") as f:
         return list(csv.DictReader(f))
-
-
-class StillPolicy:
-    """The robot holds the cup where it is (all velocities zero)."""
-
-    def __call__(self, obs):
-        return np.zeros(4)
-
-
-def pour_in_place(user, n_beads=60, steps=60, x=0.0):
-    """Hold the cup still over ``x`` while ``user`` rolls the wrist; the trial's result."""
-    env = PourEnv(n_beads=n_beads, task="bed", max_steps=steps + 20)
-    env.reset(seed=0)
-    original = env.reset
-
-    def reset(**kwargs):
-        return original(**{**kwargs, "options": {"start": (x, 0.0, 0.3), "goal": BED_GOAL}})
-
-    env.reset = reset
-    controller = Controller(StillPolicy(), PARTITION, "rl")
-    record = ioda.run_episode(ioda.PartitionedControl(env, controller), user, steps, seed=0)
-    setup = PourSetup(env=env, policy=StillPolicy(), history=None, partition=PARTITION,
-                      max_steps=steps, settle_s=0.5)
-    trial = ioda.Trial(user=user)
-    return {**record.summary(), **Pour().results(setup, trial, record)}, env
 
 
 def prepare(cfg):
@@ -130,166 +103,6 @@ def test_expectation_follows_d_and_flags_a_robot_that_stops():
     assert np.median(stopped) > 10 * np.median(familiar)
     w = exp.expected_next_state(s[0], [1.0])
     assert w[3] == pytest.approx(s[0, 3] + 1.5 * 0.05) and w[7] == pytest.approx(1.0)
-
-
-# -- users ---------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("tip", [1.0, -1.0])
-def test_reactive_user_pours_into_the_bin_it_is_over_and_rolls_back(tip):
-    user = ReactiveUser(tip=tip, lag_steps=2)
-    result, env = pour_in_place(user, x=0.0, steps=130)
-    assert result["bin_3_g"] >= 40  # the middle bin, the one under the cup
-    assert result["bin_3_g"] == max(result[f"bin_{i}_g"] for i in range(1, 6))
-    assert 2 in user.poured_bins
-    # Having poured, it rolled back below where beads flowed.
-    assert tip * result["roll_deg"][-1] < user.flow_deg - 5
-
-
-def test_expectation_user_pours_at_its_planned_time_and_returns_to_level():
-    user = ExpectationUser([1.5], pour_deg=92.0, pour_s=0.5)
-    result, _ = pour_in_place(user, steps=70)
-    roll = result["roll_deg"]
-    assert roll[:5].max() < 25  # still near level at the start
-    assert roll[25:40].max() > 80  # at the pour angle around t = 1.5 s
-    assert abs(roll[-1]) < 10  # back to level afterwards
-    assert result["bin_3_g"] >= 20
-
-
-def test_users_delay_and_noise_change_the_command():
-    obs = np.zeros(8)
-    info = {"cup_pos": np.array([-0.4, 0.0, 0.3]), "bin_mass_g": np.zeros(5),
-            "scale_g": np.zeros(5), "spilling": False, "beads_in_cup": 200}
-    late = ReactiveUser(lag_steps=3)
-    assert late.act(obs, info)[0] > 0  # over the first bin: rolls toward the pour
-    far = {**info, "cup_pos": np.array([0.3, 0.0, 0.3])}
-    assert late.act(obs, far)[0] > 0  # it has not yet seen the cup move on
-    for _ in range(3):
-        late.act(obs, far)
-    assert late.pouring is False and late.poured_bins == [0]  # now it has: bin done
-    noisy = [ExpectationUser([2.0], noise=0.3, rng=np.random.default_rng(i)).act(obs, info)[0]
-             for i in range(5)]
-    assert np.std(noisy) > 0.05
-    with pytest.raises(ValueError, match="lag_steps"):
-        ReactiveUser(lag_steps=-1)
-    with pytest.raises(ValueError, match="reading"):
-        ReactiveUser(reading="eyes")
-
-
-def info_at(x, in_cup=200, bins=None):
-    """What a user sees with the cup at ``x`` (no physics)."""
-    return {"cup_pos": np.array([x, 0.0, 0.3]), "bin_mass_g": np.zeros(5) if bins is None else bins,
-            "scale_g": np.zeros(5), "spilling": False, "beads_in_cup": in_cup}
-
-
-def drive(user, xs, roll0=0.0):
-    """Feed ``user`` a cup at each x of ``xs``; the roll integrates its commands (deg per step)."""
-    from ioda.tasks.pour.users import STEP_DEG
-
-    user.reset()
-    roll, rolls = roll0, []
-    for x in xs:
-        obs = np.zeros(8)
-        obs[3] = np.radians(roll)
-        roll += STEP_DEG * float(user.act(obs, info_at(x))[0])
-        rolls.append(roll)
-    return np.array(rolls)
-
-
-@pytest.mark.parametrize("cap", [45.0, 70.0])
-def test_the_level_caps_the_roll_the_user_drives(cap):
-    user = ReactiveUser(max_roll_deg=cap, lag_steps=4)
-    result, _ = pour_in_place(user, x=0.0, steps=60)
-    assert np.abs(result["roll_deg"]).max() <= cap + 5.0  # the wrist servo lags a few degrees
-    assert result["beads_in_cup"] == 60  # beads leave only past about 80 deg
-    uncapped = drive(ReactiveUser(lag_steps=4), [0.0] * 60)
-    assert uncapped.max() > cap + 5  # the same user without the cap rolls further
-
-
-def test_a_lagged_user_knows_its_own_commands_and_does_not_overshoot():
-    user = ExpectationUser([1.0], pour_deg=60.0, pour_s=1.0, lag_steps=4)
-    rolls = drive(user, [-0.5] * 40)
-    assert 58.0 <= rolls.max() <= 62.0
-
-
-def test_the_waiting_user_holds_its_next_pour_until_the_cup_gets_there():
-    carry_t, carry_x = np.array([0.0, 4.0]), np.array([-0.5, 0.5])  # 0.25 m/s in the watched carry
-    kwargs = {"crossing_times": [1.0, 3.0], "pour_deg": 60.0, "pour_s": 0.4, "carry_t": carry_t,
-              "carry_x": carry_x}
-    stuck = [-0.5 + 0.25 * min(k * 0.05, 1.0) for k in range(100)]  # the robot stops at 1 s
-    waiting = drive(ExpectationUser(wait_for_robot=True, **kwargs), stuck)
-    timed = drive(ExpectationUser(**kwargs), stuck)
-    assert waiting[10:30].max() > 55 and timed[10:30].max() > 55  # both pour the first flower
-    assert timed[50:70].max() > 55  # the timed user pours again at 3 s, over the same spot
-    assert waiting[40:].max() < 5  # the waiting one levels the cup and waits
-    moving = [-0.5 + 0.25 * k * 0.05 for k in range(100)]
-    assert drive(ExpectationUser(wait_for_robot=True, **kwargs), moving)[50:70].max() > 55
-
-
-def test_the_late_reactive_user_waits_for_the_end_then_pours_any_bin():
-    user = ReactiveUser(order="any", start_x=0.35, lag_steps=0)
-    assert np.all(drive(user, [0.0] * 10) < 1.0)  # over bin 3, but not yet at the end
-    rolls = drive(user, [0.4] * 20)
-    assert rolls.max() > 60 and user.current == 4  # over the last bin: pours
-    user.act(np.zeros(8), info_at(0.2))  # the robot moved back over bin 4
-    assert user.poured_bins == [4]
-    user.act(np.zeros(8), info_at(0.2))
-    assert user.current == 3  # and it pours there, though the cup passed it before
-    with pytest.raises(ValueError, match="order='sideways' is unknown"):
-        ReactiveUser(order="sideways")
-
-
-# -- oracles and measures ------------------------------------------------------------------
-
-
-def test_the_tilt_oracle_and_flag_rates():
-    from ioda.tasks.pour.oracle import flag_rates, max_roll, tilted_beyond
-
-    history = ioda.History.load(CARRY_HISTORY)
-    limit = max_roll(history)
-    assert 0 < limit < np.radians(10)
-    states = np.repeat(history.states[:1], 4, axis=0)
-    states[:, 3] = [0.0, limit / 2, 2 * limit, -np.radians(90)]
-    np.testing.assert_array_equal(tilted_beyond(states, limit), [False, False, True, True])
-    assert flag_rates([True, True, False, False], [True, False, True, False]) == (0.5, 0.5)
-    tpr, fpr = flag_rates([True, False], [True, True])
-    assert tpr == 0.5 and np.isnan(fpr)
-
-
-@pytest.mark.parametrize("seed", POLICY_SEEDS)
-def test_the_behaviour_oracle_is_quiet_on_d_and_fires_on_a_pouring_cup(seed):
-    from ioda.core.policy_files import load_sac_actor
-    from ioda.tasks.pour import policy_path
-    from ioda.tasks.pour.oracle import BehaviourOracle
-
-    policy = load_sac_actor(policy_path(seed))
-    history = ioda.History.load(history_path(seed))
-    oracle = BehaviourOracle(history, policy)
-    assert not oracle(history.states).any()
-    tilted = history.states[history.episode_ids == 0].copy()
-    tilted[:, 3], tilted[:, 7] = np.radians(90), 0.5
-    assert oracle(tilted).mean() > 0.5
-    with pytest.raises(ValueError, match="task.oracle_tol=0"):
-        BehaviourOracle(history, policy, tol=0)
-
-
-def test_measures_of_the_papers_patterns():
-    from ioda.tasks.pour import measures
-
-    assert measures.flowers_watered([68, 40, 10, 0, 200]) == 3
-    assert measures.top_two_share([68] * 5) == pytest.approx(0.4)
-    assert measures.top_two_share([0, 150, 0, 10, 0]) == 1.0
-    assert np.isnan(measures.top_two_share([0] * 5))
-    path = np.stack([np.linspace(-0.5, 0.5, 21), np.zeros(21), np.full(21, 0.3)], axis=1)
-    toward_user = path + [0.0, -0.1, 0.0]
-    away = path + [0.0, 0.1, 0.0]
-    assert measures.away_from_user(toward_user) == 0.0
-    assert measures.away_from_user(away) == pytest.approx(0.1)
-    assert measures.phase_deviation(path, path) == pytest.approx(0.0)
-    stopped = np.vstack([path[:5], np.repeat(path[5:6], 10, axis=0), path[5:]])  # waits on the path
-    assert measures.path_deviation(stopped, path) == pytest.approx(0.0, abs=1e-9)
-    assert measures.phase_deviation(stopped, path) > 0.1
-    assert measures.path_deviation(away, path) == pytest.approx(0.1)
 
 
 # -- trial mechanics -------------------------------------------------------------------
@@ -410,9 +223,7 @@ def test_the_watched_carry_is_replayed_whatever_the_cup_does(cfg_of, tmp_path):
 @pytest.mark.parametrize("experiment", ["paper_pour", "pour_strategies", "leaderboard_pour",
                                         "leaderboard_pour_ci"])
 def test_pour_presets_compose_and_sweep_the_policy_seeds(experiment):
-    register_plugin_configs()
-    with initialize_config_module("ioda.conf", version_base="1.3"):
-        cfg = compose("config", overrides=[f"+experiment={experiment}"], return_hydra_config=True)
+    cfg = compose("config", [f"+experiment={experiment}"], return_hydra_config=True)
     params = cfg.hydra.sweeper.params
     assert cfg.task.name == "pour" and str(cfg.hydra.mode) == "RunMode.MULTIRUN"
     assert "task.policy_seed" in params
@@ -420,34 +231,6 @@ def test_pour_presets_compose_and_sweep_the_policy_seeds(experiment):
         assert cfg.detector.name == "deep_svdd" and cfg.metric.name == "l1" and cfg.metric.axes is None
         assert params["condition"] == "rl,stop,ioda" and params["task.policy_seed"] == "0,1,2"
         assert cfg.episodes >= 20
-
-
-@pytest.mark.parametrize("kind", ["detector", "metric", "search"])
-def test_every_registered_plugin_runs_a_pour_trial(cfg_of, tmp_path, kind):
-    for name in ioda.registry(kind):
-        overrides = ["condition=ioda", "task.n_beads=0", "task.max_steps=25", "task.settle_s=0.05",
-                     "task.history_rollouts=30", "episodes=1", "progress=false", "detector=knn",
-                     f"{kind}={name}"]
-        if name == "deep_svdd":
-            overrides.append("detector.epochs=2")
-        if name == "learned":
-            overrides.append("metric.epochs=2")
-        summary = run(cfg_of(*overrides), tmp_path / f"{kind}_{name}")
-        assert summary["errors"] == 0 and 0 <= summary["ood_fraction"] <= 1, (kind, name)
-        if kind != "detector" or name in ("knn", "deep_svdd"):
-            # By 25 steps the user has rolled the cup far past anything in D. (iforest and
-            # HBOS score one feature far out of range like the most extreme training value,
-            # so they may never flag the pour; they must run, not detect.)
-            assert summary["ood_fraction"] > 0, (kind, name)
-
-
-def test_distance_detectors_flag_a_tilted_cup():
-    history = ioda.History.load(CARRY_HISTORY)
-    tilted = np.repeat(history.states[20:21], 3, axis=0)
-    tilted[:, 3] = np.radians([45.0, 90.0, 120.0])
-    for name in ("knn", "deep_svdd"):
-        detector = ioda.create("detector", name).fit(history.states)
-        assert detector.predict(tilted).all(), name
 
 
 def test_a_missing_policy_or_history_names_the_command(cfg_of, tmp_path):
@@ -472,7 +255,8 @@ def test_a_history_of_the_wrong_dimension_is_refused(cfg_of, tmp_path):
         ("task.bin_x=[0.0,0.7]", "never reaches bin"),
         ("task.n_beads=-3", "n_beads"),
         ("user=x_position", "task 'pour' has no user 'x_position'.*pour users: expectation, "
-                            "expectation_wait, reactive, reactive_late"),
+                            "expectation_upright, expectation_wait, reactive, reactive_late, "
+                            "reactive_upright"),
         ("task.level=tilt200", "task.level='tilt200' is unknown; use one of study, tilt10"),
         ("task.policy_seed=9", "task.policy_seed=9 has no shipped policy; shipped seeds: 0, 1, 2"),
         ("task.expectation=guess", "task.expectation='guess' is unknown; use one of watched, all"),

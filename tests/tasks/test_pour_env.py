@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+import ioda
 import ioda.tasks.pour as pour
 from ioda.tasks.pour.env import PourEnv, pour_error
 from ioda.tasks.pour.model import BED_GOAL, BED_START, BIN_TARGET_G, PourLayout, build_xml
@@ -173,7 +174,7 @@ def test_beads_at_rest_are_frozen_and_still_weighed():
     np.testing.assert_array_equal(infos[0]["bin_mass_g"], infos[1]["bin_mass_g"])
     np.testing.assert_allclose(infos[1]["scale_g"], infos[1]["bin_mass_g"], atol=6.0, rtol=0.05)
     fast.reset(seed=0)
-    assert fast.n_frozen == 0 and (fast.model.geom_contype[fast._bead_geoms] == 1).all()
+    assert fast.n_frozen == 0 and (fast.model.geom_contype[fast.beads.geoms] == 1).all()
 
 
 def test_spilling_flag_during_pour():
@@ -229,10 +230,10 @@ def test_nan_state_ends_episode_without_crashing():
 @pytest.mark.parametrize("seed", pour.POLICY_SEEDS)
 def test_shipped_policies_carry_the_bed_at_the_study_pace(seed):
     from ioda.core.policy_files import load_sac_actor
-    from ioda.tasks.pour.train import run_episode
+    from ioda.tasks.pour.train import carry
 
     policy = load_sac_actor(pour.policy_path(seed))
-    res = run_episode(SB3Like(policy), PourEnv(n_beads=0, task="bed"), seed=0)
+    res = carry(policy, PourEnv(n_beads=0, task="bed"), seed=0)
     assert res["success"] and res["spill_steps"] == 0
     assert 10.0 <= res["steps"] * 0.05 <= 20.0  # the pace the issue asks for
     assert np.linalg.norm(res["final_info"]["cup_pos"] - np.array(BED_GOAL)) < 0.05
@@ -243,29 +244,19 @@ def test_unknown_policy_seed_names_the_shipped_ones():
         pour.policy_path(7)
 
 
-class SB3Like:
-    """A numpy actor with SB3's ``predict`` signature."""
-
-    def __init__(self, actor):
-        self.actor = actor
-
-    def predict(self, obs, deterministic=True):
-        return self.actor(obs), None
-
-
 @pytest.mark.slow
 def test_shipped_policy_random_goals():
     from ioda.tasks.pour.train import evaluate, load_carry_policy
 
-    res = evaluate(load_carry_policy(), n_episodes=50)
+    res = evaluate(ioda.sb3_policy(load_carry_policy()), n_episodes=50)
     assert res["success"] >= 0.9 and res["bed_success"]
 
 
 @pytest.mark.slow
 def test_shipped_policy_level_carry_keeps_full_cup():
-    from ioda.tasks.pour.train import load_carry_policy, run_episode
+    from ioda.tasks.pour.train import carry, load_carry_policy
 
-    res = run_episode(load_carry_policy(), PourEnv(n_beads=200, task="bed"), seed=0)
+    res = carry(ioda.sb3_policy(load_carry_policy()), PourEnv(n_beads=200, task="bed"), seed=0)
     assert res["success"]
     assert res["final_info"]["beads_in_cup"] == 200
 
@@ -274,14 +265,15 @@ REPO = Path(__file__).resolve().parents[2]
 RENDER_SCRIPT = textwrap.dedent(
     """
     import sys
-    from ioda.tasks.pour.env import PourEnv, save_video
+    from ioda.core.video import save_video
+    from ioda.tasks.pour.env import PourEnv
     env = PourEnv(n_beads=4, render_mode="rgb_array", width=64, height=48)
     env.reset(seed=0)
     frames = [env.render(), env.render()]
     env.close()
     assert frames[0].shape == (48, 64, 3), frames[0].shape
     assert frames[0].std() > 1.0, "blank frame"
-    save_video(frames, sys.argv[1])
+    save_video(frames, sys.argv[1], fps=20)
     print("OK")
     """
 )
@@ -308,7 +300,7 @@ def test_render_frame_and_gif(tmp_path):
 
 def test_video_command_films_a_trial(tmp_path):
     gif = tmp_path / "rl.gif"
-    proc = run_offscreen(["-m", "ioda.tasks.pour.video", "condition=rl", "task.n_beads=4",
+    proc = run_offscreen([str(REPO / "benchmarks" / "pour_video.py"), "condition=rl", "task.n_beads=4",
                           "task.max_steps=6", "task.settle_s=0.1", f"cache_dir={tmp_path / 'cache'}",
                           "--out", str(gif), "--every", "2", "--width", "64", "--height", "48"],
                          timeout=300)

@@ -32,9 +32,16 @@ def test_a_bad_user_key_is_a_hydra_error(cfg_of):
         cfg_of("user.gainz=2")
 
 
-def test_a_task_key_typo_is_a_hydra_error(cfg_of):
-    with pytest.raises(ConfigCompositionException, match="max_stepz"):
-        cfg_of("task.max_stepz=10")
+def test_a_task_value_of_the_wrong_type_is_a_hydra_error(cfg_of):
+    with pytest.raises(ConfigCompositionException, match="task.stop_speed=fast"):
+        cfg_of("task.stop_speed=fast")
+
+
+def test_a_task_key_typo_fails_the_job_before_any_work(cfg_of, tmp_path):
+    with pytest.raises(ioda.IODAError, match="task 'reacher' has no key\\(s\\) 'max_stepz'; its keys: "
+                                             "max_steps, success_radius"):
+        run(cfg_of("task.max_stepz=10"), tmp_path / "out")
+    assert not (tmp_path / "out").exists()
 
 
 def test_another_tasks_user_is_refused_naming_the_reacher_users(cfg_of, tmp_path):
@@ -44,10 +51,10 @@ def test_another_tasks_user_is_refused_naming_the_reacher_users(cfg_of, tmp_path
 
 
 @pytest.mark.parametrize(("override", "message"), [
-    ("task.max_steps=0", "task.max_steps=0 must be a positive integer"),
-    ("task.success_radius=-1", r"task.success_radius=-1 must be a number >= 0 \(m\)"),
-    ("task.stop_speed=fast", "task.stop_speed='fast' must be a number >= 0"),
-    ("task.history_rollouts=0", "task.history_rollouts=0 must be a positive integer or null"),
+    ("task.max_steps=0", "task.max_steps must be an integer >= 1, got 0"),
+    ("task.success_radius=-1", "task.success_radius must be a finite number >= 0, got -1.0"),
+    ("task.stop_speed=-0.5", "task.stop_speed must be a finite number >= 0, got -0.5"),
+    ("task.history_rollouts=0", r"task.history_rollouts.* must be an integer >= 1, got 0"),
 ])
 def test_bad_task_values_fail_in_setup_naming_the_value(cfg_of, override, message):
     with pytest.raises(ioda.IODAError, match=message):

@@ -3,10 +3,10 @@
 import ioda
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_module
 from ioda.bench.app import run
-from ioda.bench.configs import register_plugin_configs, user_factory
-from ioda.report.collect import collect
+from ioda.bench.compose import compose
+from ioda.bench.configs import user_factory
+from ioda.core.results import collect
 
 from ioda_reacher import arm
 from ioda_reacher.task import Reacher
@@ -54,9 +54,7 @@ def test_the_report_figure_is_drawn_from_the_job_folders(cfg_of, tmp_path):
 
 
 def test_the_experiment_preset_composes_as_a_sweep_of_the_conditions():
-    register_plugin_configs()
-    with initialize_config_module("ioda.conf", version_base="1.3"):
-        cfg = compose("config", overrides=["+experiment=compare_reacher"], return_hydra_config=True)
+    cfg = compose("config", ["+experiment=compare_reacher"], return_hydra_config=True)
     assert cfg.task.name == "reacher" and cfg.user.name == "reacher_shoulder"
     assert cfg.user.lag_steps == 2 and str(cfg.hydra.mode) == "RunMode.MULTIRUN"
     assert cfg.hydra.sweeper.params.condition == "rl,stop,ioda"

@@ -42,10 +42,11 @@ def test_noise_is_seeded_by_the_generator():
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
-    ({"gain": 0}, "gain must be > 0, got 0"),
-    ({"damping": -1}, "damping must be >= 0, got -1"),
-    ({"noise": -0.1}, "noise must be a std >= 0, got -0.1"),
+    ({"gain": 0}, "gain must be a finite number > 0, got 0"),
+    ({"damping": -1}, "damping must be a finite number >= 0, got -1"),
+    ({"noise": -0.1}, "noise must be a finite number >= 0, got -0.1"),
     ({"lag_steps": 1.5}, "lag_steps must be an integer >= 0, got 1.5"),
+    ({"lag_steps": True}, "lag_steps must be an integer >= 0, got True"),
 ])
 def test_bad_settings_are_refused_naming_the_value(kwargs, message):
     with pytest.raises(ioda.IODAError, match=message):

@@ -3,7 +3,7 @@
 import ioda
 import numpy as np
 import pytest
-from ioda.core.checks import parametrize_with_checks
+from ioda.testing import parametrize_with_checks
 
 from ioda_zscore import ZScore
 

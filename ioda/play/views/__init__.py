@@ -1,4 +1,4 @@
-"""How a task looks in the window: its scene, the marks a person needs, and how to replay D.
+"""How a task looks in the window: its scene and the marks a person needs.
 
 A view is chosen per task by the ``view`` config group (``ioda/conf/view/<task>.yaml``, a
 ``_target_`` node); a task without one gets this base [View][ioda.play.views.View], which
@@ -9,9 +9,10 @@ these methods overridden:
 * [draw][ioda.play.views.View.draw]: marks over it (nav2d's subgoals, the path so far);
 * [status][ioda.play.views.View.status] and [panel][ioda.play.views.View.panel]: text and
   gauges in the panel (pour's scale readings);
-* [replay_options][ioda.play.views.View.replay_options]: how to reset the env to the
-  start of an episode of D, so the study's familiarization can replay it;
 * [instructions][ioda.play.views.View.instructions]: what the person does, in a sentence.
+
+How to reset the env to the start of an episode of D, for the study's replays, is the
+task's own [replay_options][ioda.Task.replay_options].
 """
 
 from __future__ import annotations
@@ -20,9 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from ioda.core.history import History
+from ioda.core.errors import IODAError
 from ioda.core.task import Trial
-from ioda.core.validation import IODAError
 
 
 class View:
@@ -60,19 +60,3 @@ class View:
         """What the person does, for the first screen."""
         return ("Drive your axes with the arrow keys (hold Shift for fine control); the robot "
                 "drives the rest.")
-
-    def replay_options(self, task_cfg, history: History, episode: int) -> dict[str, Any]:
-        """The env's reset options that start episode ``episode`` of ``history``."""
-        raise IODAError(f"{type(self).__name__} cannot replay rollouts of D: it does not know how to "
-                        "reset the env to an episode's start; give the task a view with "
-                        "replay_options, or set study.familiarization.episodes: []")
-
-
-def episode_rows(history: History, episode: int) -> np.ndarray:
-    """Row indices of ``episode`` in ``history``, in order; an error naming the episodes there are."""
-    rows = np.flatnonzero(history.episode_ids == episode)
-    if not len(rows):
-        ids = np.unique(history.episode_ids)
-        raise IODAError(f"episode {episode!r} is not in D: its episodes are {ids.min()}..{ids.max()} "
-                        f"({len(ids)} in all)")
-    return rows

@@ -7,9 +7,8 @@ from typing import Any
 import numpy as np
 import pygame
 
-from ioda.core.history import History
 from ioda.core.task import Trial
-from ioda.play.views import View, episode_rows
+from ioda.play.views import View
 
 SUBGOAL_COLOURS = ((60, 110, 230), (40, 170, 80), (170, 90, 200), (230, 140, 40))
 TRAIL = (120, 150, 230)
@@ -77,7 +76,3 @@ class Nav2DView(View):
         return ("You drive the robot's x (left/right arrow keys, Shift for fine control); the "
                 "robot drives y toward the red goal, as in the rollouts you watched. Visit the "
                 "subgoals in order (the ringed one is next), then reach the red goal.")
-
-    def replay_options(self, task_cfg, history: History, episode: int) -> dict[str, Any]:
-        first = history.states[episode_rows(history, episode)[0]]
-        return {"start": first[:2].astype(np.float64), "goal": first[2:4].astype(np.float64)}

@@ -7,9 +7,8 @@ from typing import Any
 import numpy as np
 import pygame
 
-from ioda.core.history import History
 from ioda.core.task import Trial
-from ioda.play.views import View, episode_rows
+from ioda.play.views import View
 from ioda.play.window import ACCENT, DIM, TEXT
 
 BAR = (90, 170, 110)
@@ -23,10 +22,12 @@ class PourView(View):
         reading: the info key shown as the scales: ``scale_g`` (the force sensors, as the
             study's scales) or ``bin_mass_g`` (beads counted in each bin).
         full_g: the reading at the top of a bar (g).
+        target_g: each bin's target, drawn as a line (g); the pour task's is 68 g
+            (``BIN_TARGET_G``).
     """
 
-    def __init__(self, reading: str = "scale_g", full_g: float = 120.0):
-        self.reading, self.full_g = reading, float(full_g)
+    def __init__(self, reading: str = "scale_g", full_g: float = 120.0, target_g: float = 68.0):
+        self.reading, self.full_g, self.target_g = reading, float(full_g), float(target_g)
 
     def status(self, obs, info: dict[str, Any], trial: Trial | None) -> list[str]:
         lines = [f"wrist roll {info.get('roll_deg', float('nan')):+.0f} deg"]
@@ -37,22 +38,20 @@ class PourView(View):
         return lines
 
     def panel(self, window, y: int, obs, info: dict[str, Any], trial: Trial | None) -> int:
-        from ioda.tasks.pour.model import BIN_TARGET_G
-
         readings = np.asarray(info.get(self.reading, ()), dtype=np.float64)
         if not len(readings):
             return y
         left = window.panel_rect.left + 16
-        y = window.text("scales (g), target 68 g each", (left, y + 8), "small", DIM)
+        y = window.text(f"scales (g), target {self.target_g:g} g each", (left, y + 8), "small", DIM)
         width = window.panel_width - 32
         height = 120
         slot = width / len(readings)
         base = y + height
-        target_y = base - round(min(BIN_TARGET_G / self.full_g, 1.0) * height)
+        target_y = base - round(min(self.target_g / self.full_g, 1.0) * height)
         for i, grams in enumerate(readings):
             x = left + round(i * slot) + 4
             bar = round(min(max(grams, 0.0) / self.full_g, 1.0) * height)
-            colour = OVER if grams > BIN_TARGET_G + 10 else BAR
+            colour = OVER if grams > self.target_g + 10 else BAR
             pygame.draw.rect(window.surface, (60, 64, 72), (x, y, round(slot) - 8, height))
             pygame.draw.rect(window.surface, colour, (x, base - bar, round(slot) - 8, bar))
             window.text(f"{round(grams):d}", (x, base + 4), "small", TEXT)
@@ -64,13 +63,3 @@ class PourView(View):
                 "watched. You roll its wrist (left/right arrow keys, Shift for fine control) to "
                 "water the five flowers as evenly as possible, 68 g each, using as many beads "
                 "as you can. The trial ends when the robot reaches its goal or after 60 s.")
-
-    def replay_options(self, task_cfg, history: History, episode: int) -> dict[str, Any]:
-        from ioda.tasks.pour import history_path
-        from ioda.tasks.pour.history import episode_goals
-
-        path = task_cfg.history or history_path(task_cfg.get("policy_seed", 0))
-        goal = np.asarray(episode_goals(path)[episode], dtype=np.float64)
-        first = history.states[episode_rows(history, episode)[0]].astype(np.float64)
-        cup = goal - first[:3]  # observations hold goal - cup position
-        return {"start": np.append(cup, first[3]), "goal": goal}

@@ -17,20 +17,12 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from ioda.core.base import Detector
+from ioda.core.errors import IODAError
 from ioda.core.files import atomic_write, read_npz
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import (
-    IODAError,
-    check_bool,
-    check_fitted,
-    check_fitted_finite,
-    check_float,
-    check_int,
-    check_ints,
-    check_seed,
-    safe_mean,
-    safe_std,
-)
+from ioda.core.numerics import safe_mean, safe_std
+from ioda.core.validation import check_fitted, check_fitted_finite, check_ints
+from ioda.plugins.training_params import check_training_params
 
 if TYPE_CHECKING:
     from torch import nn
@@ -88,12 +80,7 @@ class DeepSVDD(Detector):
 
     def _check_params(self) -> None:
         check_ints("hidden_dims", self.hidden_dims, low=1, min_len=1, owner=self)
-        check_int("epochs", self.epochs, low=1, owner=self)
-        check_int("batch_size", self.batch_size, low=1, owner=self)
-        check_float("lr", self.lr, low=0, low_open=True, owner=self)
-        check_float("weight_decay", self.weight_decay, low=0, owner=self)
-        check_seed(self.seed, owner=self)
-        check_bool("progress", self.progress, owner=self)
+        check_training_params(self)
 
     def _fit(self, X: np.ndarray) -> None:
         self._check_params()

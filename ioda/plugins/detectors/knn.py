@@ -7,9 +7,10 @@ from typing import ClassVar
 import numpy as np
 
 from ioda.core.base import Detector, Search, takes_check_input
+from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
 from ioda.core.plugins import create
-from ioda.core.validation import IODAError, check_int, check_seed, check_str
+from ioda.core.validation import check_int, check_seed, check_str
 
 
 class KNN(Detector):
@@ -37,11 +38,8 @@ class KNN(Detector):
     def __init__(self, k: int = 5, metric: str = "l1", search: str = "kdtree",
                  quantile: float = 0.99, calibration_size: int = 10_000, seed: int = 0):
         super().__init__(quantile=quantile)
-        self.k = k
-        self.metric = metric
-        self.search = search
-        self.calibration_size = calibration_size
-        self.seed = seed
+        self.k, self.metric, self.search = k, metric, search
+        self.calibration_size, self.seed = calibration_size, seed
 
     def _fit(self, X: np.ndarray) -> None:
         self._check_params(len(X))

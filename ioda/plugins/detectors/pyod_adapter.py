@@ -26,8 +26,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ioda.core.base import Detector
+from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError, check_seed, check_str, safe_std
+from ioda.core.numerics import safe_std
+from ioda.core.validation import check_seed, check_str
 
 _BATCH = "scores a batch against itself, so a state's score depends on the states scored with it"
 _AMONG = ("scores a state by its neighbourhood among the states scored with it, not among D: "

@@ -61,24 +61,21 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from ioda.core.base import Metric
+from ioda.core.errors import IODAError
 from ioda.core.files import atomic_write, read_npz
 from ioda.core.history import History
 from ioda.core.hookspecs import hookimpl
+from ioda.core.numerics import check_span, safe_mean, safe_std
 from ioda.core.validation import (
-    IODAError,
     as_states,
-    check_bool,
     check_fitted,
     check_fitted_finite,
     check_float,
     check_int,
     check_ints,
-    check_seed,
-    check_span,
     check_str,
-    safe_mean,
-    safe_std,
 )
+from ioda.plugins.training_params import check_training_params
 
 if TYPE_CHECKING:
     import torch
@@ -182,13 +179,10 @@ class Learned(Metric):
 
     def _check_params(self) -> None:
         check_ints("hidden_dims", self.hidden_dims, low=1, owner=self)  # () is a linear map
-        for key, low in (("embed_dim", 1), ("window", 1), ("epochs", 1), ("batch_size", 2)):
-            check_int(key, getattr(self, key), low=low, owner=self)
-        check_float("lr", self.lr, low=0, low_open=True, owner=self)
+        check_int("embed_dim", self.embed_dim, low=1, owner=self)
+        check_int("window", self.window, low=1, owner=self)
         check_float("action_weight", self.action_weight, low=0, high=1, owner=self)
-        check_float("weight_decay", self.weight_decay, low=0, owner=self)
-        check_seed(self.seed, owner=self)
-        check_bool("progress", self.progress, owner=self)
+        check_training_params(self, min_batch_size=2)
 
     def _network(self, dim: int) -> nn.Sequential:
         from torch import nn

@@ -9,7 +9,8 @@ import numpy as np
 
 from ioda.core.base import Metric
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import as_states, check_ints, check_span
+from ioda.core.numerics import check_span
+from ioda.core.validation import as_states, check_ints
 
 
 class _Lp(Metric):

@@ -7,8 +7,10 @@ from typing import ClassVar
 import numpy as np
 
 from ioda.core.base import Metric
+from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError, as_states, check_fitted_finite, check_float, column_scale
+from ioda.core.numerics import column_scale
+from ioda.core.validation import as_states, check_fitted_finite, check_float
 
 
 class Mahalanobis(Metric):

@@ -8,7 +8,8 @@ import numpy as np
 
 from ioda.core.base import Search
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import check_int, check_span
+from ioda.core.numerics import check_span
+from ioda.core.validation import check_int
 
 
 class BruteForce(Search):

@@ -11,16 +11,11 @@ import faiss
 import numpy as np
 
 from ioda.core.base import Metric, Search
+from ioda.core.errors import IODAError
 from ioda.core.files import atomic_write, read_npz
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import (
-    IODAError,
-    check_fitted,
-    check_int,
-    check_seed,
-    check_span,
-    check_str,
-)
+from ioda.core.numerics import check_span
+from ioda.core.validation import check_fitted, check_int, check_seed, check_str
 
 _INDEXES = ("flat", "hnsw")
 _FORMAT = "ioda.faiss.v2"  # v2: the index holds the centred, scaled embedding

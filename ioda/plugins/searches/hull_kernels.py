@@ -123,11 +123,9 @@ def _push(heap_lb, heap_v, size, lb, v):
         parent = (i - 1) >> 1
         if heap_lb[parent] <= lb:
             break
-        heap_lb[i] = heap_lb[parent]
-        heap_v[i] = heap_v[parent]
+        heap_lb[i], heap_v[i] = heap_lb[parent], heap_v[parent]
         i = parent
-    heap_lb[i] = lb
-    heap_v[i] = v
+    heap_lb[i], heap_v[i] = lb, v
     return size + 1
 
 
@@ -145,12 +143,33 @@ def _pop(heap_lb, heap_v, size):
             c += 1
         if heap_lb[c] >= lb:
             break
-        heap_lb[i] = heap_lb[c]
-        heap_v[i] = heap_v[c]
+        heap_lb[i], heap_v[i] = heap_lb[c], heap_v[c]
         i = c
-    heap_lb[i] = lb
-    heap_v[i] = v
+    heap_lb[i], heap_v[i] = lb, v
     return size
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _start(q, k, seeds, P, ids, p, scale, best_d, best_i):
+    """Empty the k best, offer the seeds; returns the query's pruning margin."""
+    best_d[:] = np.inf
+    best_i[:] = -1
+    for t in range(seeds.shape[0]):
+        pos = seeds[t]
+        _offer(pos, _distance(P, pos, q, p, np.inf), ids, best_d, best_i, k)
+    mag = scale
+    for j in range(q.shape[0]):
+        mag += abs(q[j])
+    return _MARGIN * (mag if p == 1 else mag * mag)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _scan_leaf(v, q, k, P, ids, starts, stops, p, best_d, best_i):
+    """Offer each row of leaf `v` no farther than the k-th best."""
+    for i in range(starts[v], stops[v]):
+        s = _distance(P, i, q, p, best_d[k - 1])
+        if s <= best_d[k - 1]:
+            _offer(i, s, ids, best_d, best_i, k)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -161,15 +180,7 @@ def _one(q, k, seeds, P, ids, kids, starts, stops, lo, hi, H, edges, inv_sqrt, r
     Best first: nodes are opened in the order of their bounds, so no node is opened
     whose bound exceeds the final k-th distance (beyond the rounding margin).
     """
-    best_d[:] = np.inf
-    best_i[:] = -1
-    for t in range(seeds.shape[0]):
-        pos = seeds[t]
-        _offer(pos, _distance(P, pos, q, p, np.inf), ids, best_d, best_i, k)
-    mag = scale
-    for j in range(q.shape[0]):
-        mag += abs(q[j])
-    margin = _MARGIN * (mag if p == 1 else mag * mag)
+    margin = _start(q, k, seeds, P, ids, p, scale, best_d, best_i)
     size = _push(heap_lb, heap_v, 0, 0.0, 0)
     while size > 0:
         lb, v = heap_lb[0], heap_v[0]
@@ -178,10 +189,7 @@ def _one(q, k, seeds, P, ids, kids, starts, stops, lo, hi, H, edges, inv_sqrt, r
         size = _pop(heap_lb, heap_v, size)
         c = kids[v]
         if c < 0:
-            for i in range(starts[v], stops[v]):
-                s = _distance(P, i, q, p, best_d[k - 1])
-                if s <= best_d[k - 1]:
-                    _offer(i, s, ids, best_d, best_i, k)
+            _scan_leaf(v, q, k, P, ids, starts, stops, p, best_d, best_i)
             continue
         limit = best_d[k - 1] + margin
         for child in (c, c + 1):
@@ -207,10 +215,7 @@ def _drain(v, q, k, P, ids, kids, starts, stops, lo, hi, H, edges, inv_sqrt, rad
             continue
         c = kids[u]
         if c < 0:
-            for i in range(starts[u], stops[u]):
-                s = _distance(P, i, q, p, best_d[k - 1])
-                if s <= best_d[k - 1]:
-                    _offer(i, s, ids, best_d, best_i, k)
+            _scan_leaf(u, q, k, P, ids, starts, stops, p, best_d, best_i)
         else:
             stack[sp] = c + 1
             stack[sp + 1] = c
@@ -227,15 +232,7 @@ def _one_seeded(q, k, seeds, P, ids, kids, starts, stops, lo, hi, H, edges, inv_
     stack is cheaper than the best-first queue (measured: p50 10 us against 16 us on
     walks at |D| = 1e6, d = 8).
     """
-    best_d[:] = np.inf
-    best_i[:] = -1
-    for t in range(seeds.shape[0]):
-        pos = seeds[t]
-        _offer(pos, _distance(P, pos, q, p, np.inf), ids, best_d, best_i, k)
-    mag = scale
-    for j in range(q.shape[0]):
-        mag += abs(q[j])
-    margin = _MARGIN * (mag if p == 1 else mag * mag)
+    margin = _start(q, k, seeds, P, ids, p, scale, best_d, best_i)
     stack[0] = 0
     stack_lb[0] = 0.0
     sp = 1
@@ -246,10 +243,7 @@ def _one_seeded(q, k, seeds, P, ids, kids, starts, stops, lo, hi, H, edges, inv_
             continue
         c = kids[v]
         if c < 0:
-            for i in range(starts[v], stops[v]):
-                s = _distance(P, i, q, p, best_d[k - 1])
-                if s <= best_d[k - 1]:
-                    _offer(i, s, ids, best_d, best_i, k)
+            _scan_leaf(v, q, k, P, ids, starts, stops, p, best_d, best_i)
             continue
         l0 = _bound(c, q, lo, hi, H, edges, inv_sqrt, p, radius)
         l1 = _bound(c + 1, q, lo, hi, H, edges, inv_sqrt, p, radius)

@@ -8,8 +8,9 @@ from typing import ClassVar
 import numpy as np
 
 from ioda.core.base import Search, Tracker
+from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError, check_fitted
+from ioda.core.validation import check_fitted, check_int
 
 
 class HullTree(Search):
@@ -51,9 +52,7 @@ class HullTree(Search):
 
     def _build(self, states: np.ndarray) -> None:
         kernels = _kernels()
-        if isinstance(self.leaf_size, bool) or not isinstance(self.leaf_size, int | np.integer) \
-                or self.leaf_size < 1:
-            raise IODAError(f"leaf_size must be an integer >= 1, got {self.leaf_size!r}")
+        check_int("leaf_size", self.leaf_size, low=1, owner=self)
         E = np.ascontiguousarray(self.metric_.embed(states), dtype=np.float64)
         n, m = E.shape
         leaf = int(self.leaf_size)

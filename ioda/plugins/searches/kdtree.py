@@ -9,7 +9,8 @@ from scipy.spatial import cKDTree
 
 from ioda.core.base import Search
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import check_int, check_span
+from ioda.core.numerics import check_span
+from ioda.core.validation import check_int
 
 
 class KDTree(Search):

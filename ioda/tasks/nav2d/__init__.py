@@ -14,8 +14,8 @@ from pathlib import Path
 
 import gymnasium
 
+from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError
 from ioda.tasks.nav2d.env import VARIANTS
 
 ENV_ID = "ioda/Nav2D-v0"

@@ -18,12 +18,29 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 VARIANTS = ("leave_penalty", "return")
+WORKSPACE = (0.5, 2.5)
+"""The workspace's default half-extents ``(wx, wy)``: the grey lane of Fig. 2."""
 # Where training starts are drawn outside the workspace: the return variant has to learn
 # to come back, the leave_penalty variant is only ever started inside (paper, Fig. 2b/2c).
 DEFAULT_START_OUTSIDE = {"leave_penalty": 0.0, "return": 0.5}
+
+
+def outside_workspace(states, workspace: tuple[float, float] = WORKSPACE) -> np.ndarray:
+    """Per state ``(n, >= 2)``: is the position (the first two entries) outside the workspace?
+
+    The workspace is ``|x| <= wx, |y| <= wy``, its edge inside. This is the label
+    ``oracle_outside`` of the nav2d task; a known-quality detector computes the same.
+
+    Example:
+        >>> outside_workspace([[0.5, 0.0, 0.0, 0.0], [0.6, 0.0, 0.0, 0.0]]).tolist()
+        [False, True]
+    """
+    pos = np.atleast_2d(np.asarray(states, dtype=np.float64))[:, :2]
+    high = np.asarray(workspace, dtype=np.float32)  # the env's own bounds, float32
+    return ~np.all((pos >= -high) & (pos <= high), axis=1)
 
 
 class Nav2DEnv(gym.Env):
@@ -58,7 +75,7 @@ class Nav2DEnv(gym.Env):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
 
-    def __init__(self, variant: str = "leave_penalty", workspace: tuple[float, float] = (0.5, 2.5),
+    def __init__(self, variant: str = "leave_penalty", workspace: tuple[float, float] = WORKSPACE,
                  plane: float = 3.0, max_speed: float = 0.05, goal_radius: float = 0.1,
                  max_steps: int = 200, start_outside_prob: float | None = None,
                  leave_penalty: float = 1.0, y_penalty: float = 2.0, goal_bonus: float = 5.0,
@@ -105,6 +122,13 @@ class Nav2DEnv(gym.Env):
         """Whether a position (or the position in an observation) lies in the workspace."""
         pos = np.asarray(obs_or_pos, dtype=np.float64).reshape(-1)[:2]
         return bool(np.all(pos >= self.workspace_low) and np.all(pos <= self.workspace_high))
+
+    def outside(self, states) -> np.ndarray:
+        """Per state ``(n, >= 2)``: outside this env's workspace.
+
+        See [outside_workspace][ioda.tasks.nav2d.env.outside_workspace].
+        """
+        return outside_workspace(states, tuple(self.workspace_high))
 
     def sample_in_workspace(self, rng: np.random.Generator, margin: float = 0.05) -> np.ndarray:
         """A uniform point of the workspace, at least ``margin`` from its edge."""

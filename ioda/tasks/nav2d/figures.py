@@ -4,29 +4,25 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
-
-from ioda.core.files import save_figure  # noqa: E402
-from ioda.core.results import ARRAYS_NPZ, RESULTS_CSV  # noqa: E402
-from ioda.tasks.nav2d.env import Nav2DEnv  # noqa: E402
+from ioda.core.files import save_figure
+from ioda.core.results import ARRAYS_NPZ, read_job
+from ioda.tasks.nav2d.env import Nav2DEnv
 
 SUBGOAL_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:orange")
 
 
 def load_episodes(job_dir: str | Path, limit: int) -> list[dict]:
     """The first ``limit`` episodes of a job: trajectory, subgoals, goal, success."""
-    job_dir = Path(job_dir)
-    results = pd.read_csv(job_dir / RESULTS_CSV)
-    with np.load(job_dir / ARRAYS_NPZ, allow_pickle=False) as arrays:
-        return [{"trajectory": arrays[f"trajectory_{i}"], "subgoals": arrays[f"subgoals_{i}"],
-                 "goal": arrays[f"goal_{i}"], "success": bool(results["success"][i])}
-                for i in range(min(limit, len(results)))]
+    job = read_job(job_dir)
+    arrays = job.trial_arrays()
+    return [{"trajectory": arrays[i]["trajectory"], "subgoals": arrays[i]["subgoals"],
+             "goal": arrays[i]["goal"], "success": bool(job.rows["success"][i])}
+            for i in range(min(limit, len(job.rows)))]
 
 
 def draw_panel(ax, env: Nav2DEnv, episodes: list[dict], title: str) -> None:
@@ -63,8 +59,8 @@ def plot_fig2(jobs: dict[tuple[str, str], Path], path: str | Path, episodes: int
     present = {k for _, k in jobs}
     labels = [k for k in ("ioda", "rl", "stop") if k in present] + sorted(
         present - {"ioda", "rl", "stop"})
-    fig, axes = plt.subplots(len(variants), len(labels), squeeze=False,
-                             figsize=(3.2 * len(labels), 3.8 * len(variants)))
+    fig = Figure(figsize=(3.2 * len(labels), 3.8 * len(variants)))
+    axes = fig.subplots(len(variants), len(labels), squeeze=False)
     for r, variant in enumerate(variants):
         env = Nav2DEnv(variant, plane=plane)
         for c, label in enumerate(labels):

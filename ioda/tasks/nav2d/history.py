@@ -19,9 +19,11 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
+from ioda.core.errors import IODAError
 from ioda.core.history import History
 from ioda.core.policy_files import load_sac_actor
-from ioda.core.validation import IODAError
+from ioda.core.training import rollout
+from ioda.core.validation import check_int
 from ioda.tasks.nav2d import history_path, policy_path
 from ioda.tasks.nav2d.env import VARIANTS, Nav2DEnv
 
@@ -52,8 +54,7 @@ def collect_history(policy: Callable[[np.ndarray], np.ndarray],
     Raises:
         IODAError: when fewer than ``n_rollouts`` rollouts succeed in that many tries.
     """
-    if isinstance(n_rollouts, bool) or not isinstance(n_rollouts, int) or n_rollouts < 1:
-        raise IODAError(f"n_rollouts must be a positive integer, got {n_rollouts!r}")
+    check_int("n_rollouts", n_rollouts, low=1)
     env = Nav2DEnv(**{**(env_kwargs or {}), "start_outside_prob": 0.0})
     states, ids, nexts, actions = [], [], [], []
     kept, tries = 0, 10 * n_rollouts if successful_only else n_rollouts
@@ -61,20 +62,13 @@ def collect_history(policy: Callable[[np.ndarray], np.ndarray],
     for ep in range(tries):
         if kept == n_rollouts:
             break
-        obs, info = env.reset(seed=seed + ep)
-        rollout, done = [], False
-        while not done:
-            action = np.clip(np.asarray(policy(obs), dtype=np.float32), -1.0, 1.0)
-            next_obs, _, terminated, truncated, info = env.step(action)
-            rollout.append((obs, next_obs, action))
-            obs, done = next_obs, terminated or truncated
-        if successful_only and not info["distance"] <= env.goal_radius:
+        record = rollout(policy, env, seed + ep, clip=True)
+        if successful_only and not record.final_info["distance"] <= env.goal_radius:
             continue
-        for s, s_next, a in rollout:
-            states.append(s)
-            ids.append(ep)
-            nexts.append(s_next)
-            actions.append(a)
+        states += record.observations[:-1]
+        ids += [ep] * record.steps
+        nexts += record.observations[1:]
+        actions += record.actions
         kept += 1
         bar.update(1)
     bar.close()

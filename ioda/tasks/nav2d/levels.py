@@ -11,16 +11,26 @@ A level fixes the axes that decide whether the unaltered policy copes:
   shipped ones). A few rollouts make D sparse: then most real states, inside the
   workspace too, are far from any state of D, and snapping them to D changes the
   goal the policy sees.
+- ``history_goal_band``: D keeps only the watched rollouts whose goal lies within this
+  distance of the lane's middle along y (None: every goal; applied after
+  ``history_rollouts``). The policies were trained
+  on goals all along the lane, so on the way to a farther goal the state is unfamiliar
+  (outside D) while the unaltered policy still heads for the goal: benign OOD, where
+  snapping the state to D hands the policy a nearer goal and the robot stops short.
 
 Each task config key (``task.n_subgoals``, ``task.subgoal_margin``,
-``task.history_rollouts``) overrides its level's value when set.
+``task.history_rollouts``, ``task.history_goal_band``) overrides its level's value
+when set.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ioda.core.validation import IODAError
+import numpy as np
+
+from ioda.core.errors import IODAError
+from ioda.core.history import History
 
 
 @dataclass(frozen=True)
@@ -35,6 +45,8 @@ class Level:
         description: one line for the docs and the report.
         plane: half-width of the plane the user may drive the robot in (the policy was
             trained on 3.0; with leaving ending its episodes, it never went past 0.55).
+        history_goal_band: D keeps only the rollouts whose goal has ``|y|`` at most this
+            (None: all).
     """
 
     name: str
@@ -43,6 +55,7 @@ class Level:
     history_rollouts: int | None
     description: str
     plane: float = 3.0
+    history_goal_band: float | None = None
 
 
 LEVELS: dict[str, Level] = {level.name: level for level in (
@@ -53,6 +66,10 @@ LEVELS: dict[str, Level] = {level.name: level for level in (
           "mid's layout, but the user watched only 10 rollouts: D is sparse"),
     Level("far", 1, (2.2, 3.0), None, "one subgoal 2.2-3.0 beyond the edge, on a wider plane",
           plane=4.0),
+    Level("unseen_goals", 1, (0.8, 1.3), None,
+          "mid's layout, but D holds only the rollouts to goals within 1 of the lane's middle: "
+          "heading for a farther goal is unfamiliar, and the unaltered policy does it right",
+          history_goal_band=1.0),
 )}
 
 
@@ -61,3 +78,25 @@ def get_level(name: str) -> Level:
     if name not in LEVELS:
         raise IODAError(f"unknown nav2d level {name!r}; available: {', '.join(LEVELS)}")
     return LEVELS[name]
+
+
+def within_goal_band(history: History, band: float) -> History:
+    """The rollouts of ``history`` whose goal (state entries 2, 3) has ``|y| <= band``.
+
+    A rollout's goal is read from its first state (it is fixed for the rollout).
+
+    Raises:
+        IODAError: when ``band`` is not positive or no rollout's goal lies within it.
+    """
+    if isinstance(band, bool) or not isinstance(band, int | float) or not band > 0:
+        raise IODAError(f"task.history_goal_band={band!r} must be a positive number (plane "
+                        "units from the lane's middle along y) or null")
+    _, first = np.unique(history.episode_ids, return_index=True)
+    goal_y = history.states[first, 3]
+    kept = history.episode_ids[first][np.abs(goal_y) <= band]
+    if len(kept) == 0:
+        raise IODAError(f"task.history_goal_band={band!r} keeps no rollout of D: its goals' "
+                        f"|y| runs from {np.abs(goal_y).min():.3g} to {np.abs(goal_y).max():.3g}")
+    keep = np.isin(history.episode_ids, kept)
+    return History(*(None if a is None else a[keep] for a in
+                     (history.states, history.episode_ids, history.next_states, history.actions)))

@@ -14,7 +14,13 @@ score is measured ([ioda.core.detection][]):
   shown what to do;
 - ``oracle_behaviour``: the policy's y command at the real state differs by more than
   ``task.behaviour_tolerance`` from its command at the nearest state of D (L1, exact):
-  projecting the state would change what the robot does.
+  projecting the state would change what the robot does;
+- ``oracle_wrong``: the policy's y command at the real state is not what the user
+  expects of it (see [wrong_commands][ioda.tasks.nav2d.task.wrong_commands]).
+
+An episode's ``intervention_cost`` is the share of its steps that IODA projected while
+the unaltered policy was right there (flagged and not ``oracle_wrong``): what
+over-flagging costs.
 """
 
 from __future__ import annotations
@@ -29,15 +35,15 @@ from scipy.spatial import cKDTree
 
 from ioda.core.dynamics import PhaseExpectation
 from ioda.core.episode import Episode
+from ioda.core.errors import IODAError
 from ioda.core.expectation import UserExpectation
 from ioda.core.inputs import load_history, require_file
 from ioda.core.partition import Partition
 from ioda.core.policy_files import load_sac_actor
 from ioda.core.task import Task, TaskSetup, Trial
-from ioda.core.validation import IODAError
 from ioda.tasks.nav2d import VARIANTS, history_path, policy_path
 from ioda.tasks.nav2d.env import Nav2DEnv
-from ioda.tasks.nav2d.levels import Level, get_level
+from ioda.tasks.nav2d.levels import Level, get_level, within_goal_band
 from ioda.tasks.nav2d.score import optimal_steps, progress, score
 from ioda.tasks.nav2d.users import Layout, XPositionUser, sample_subgoals
 
@@ -54,6 +60,8 @@ class Nav2DSetup(TaskSetup):
         level: the level's name.
         policy_seed: which shipped policy (its training seed); -1 for a given file.
         behaviour_tolerance: the y-command difference that makes ``oracle_behaviour``.
+        wrong_tolerance: the distance from the time-optimal y command that makes
+            ``oracle_wrong``.
         nearest: exact L1 index of D's states, for ``oracle_behaviour``.
         nn_expectation: the nearest-neighbour W of [ioda.core.expectation][], reported
             beside the independent one for comparison.
@@ -64,6 +72,7 @@ class Nav2DSetup(TaskSetup):
     level: str = "near"
     policy_seed: int = 0
     behaviour_tolerance: float = 0.25
+    wrong_tolerance: float = 0.5
     nearest: Any = None
     nn_expectation: UserExpectation | None = None
 
@@ -93,6 +102,13 @@ def _int(cfg, key: str, minimum: int):
     return value
 
 
+def _positive(cfg, key: str) -> float:
+    value = float(cfg.get(key))
+    if not value > 0:
+        raise IODAError(f"task.{key}={value!r} must be positive")
+    return value
+
+
 def _margin(value, level: Level) -> tuple[float, float]:
     if value is None:
         return level.margin
@@ -107,10 +123,11 @@ class Nav2D(Task):
     """2D navigation past subgoals outside the workspace (paper, Fig. 2).
 
     Config (``task.*``): ``variant`` (``leave_penalty`` or ``return``), ``level``
-    (``near``, ``mid``, ``sparse``, ``far``), ``policy_seed``, ``max_steps``, and the
-    level's axes, each null for the level's value: ``n_subgoals``, ``subgoal_margin``,
-    ``history_rollouts``; ``policy`` and ``history`` (files; null = shipped);
-    ``behaviour_tolerance``.
+    (``near``, ``mid``, ``sparse``, ``far``, ``unseen_goals``), ``policy_seed``,
+    ``max_steps``, and the level's axes, each null for the level's value:
+    ``n_subgoals``, ``subgoal_margin``, ``history_rollouts``, ``history_goal_band``;
+    ``policy`` and ``history`` (files; null = shipped); ``behaviour_tolerance`` and
+    ``wrong_tolerance`` (of the oracle labels).
     """
 
     name: ClassVar[str] = "nav2d"
@@ -134,9 +151,14 @@ class Nav2D(Task):
         "steps_to_success": "steps taken when successful (NaN otherwise)",
         "nn_expectation_deviation": "d(W(s), s') with the nearest-neighbour W IODA projects "
                                     "with (circular; expectation_deviation is independent)",
+        "intervention_cost": "share of steps projected where the unaltered policy was right "
+                             "(flagged and not oracle_wrong)",
         "oracle_outside": "per step: the robot is outside the workspace",
         "oracle_behaviour": "per step: the policy's y command at s and at its nearest state "
                             "of D differ by more than behaviour_tolerance",
+        "oracle_wrong": "per step: the policy's y command at s is more than wrong_tolerance "
+                        "from the time-optimal one toward the goal (ioda.tasks.nav2d.task."
+                        "wrong_commands)",
     }
 
     def setup(self, cfg) -> TaskSetup:
@@ -153,6 +175,10 @@ class Nav2D(Task):
         history = load_history(cfg.history, default, f"python -m ioda.tasks.nav2d.history "
                                f"--variant {variant} --policy-seed {seed}",
                                rollouts if rollouts is not None else level.history_rollouts)
+        band = cfg.get("history_goal_band")
+        band = level.history_goal_band if band is None else band
+        if band is not None:
+            history = within_goal_band(history, band)
         if history.dim != env.observation_space.shape[0]:
             raise IODAError(f"history states have dimension {history.dim}, but nav2d "
                             f"observations have {env.observation_space.shape[0]}")
@@ -161,9 +187,8 @@ class Nav2D(Task):
                                    f"--seed {seed}")
         policy = load_sac_actor(policy_file)  # never unpickles: the zip is untrusted
         n_subgoals = _int(cfg, "n_subgoals", 0)
-        tolerance = float(cfg.behaviour_tolerance)
-        if not tolerance > 0:
-            raise IODAError(f"task.behaviour_tolerance={tolerance!r} must be positive")
+        tolerance = _positive(cfg, "behaviour_tolerance")
+        wrong_tolerance = _positive(cfg, "wrong_tolerance")
         effect = user_effect(env)
         return Nav2DSetup(
             env=env, policy=policy, history=history, partition=PARTITION,
@@ -171,6 +196,7 @@ class Nav2D(Task):
             n_subgoals=level.n_subgoals if n_subgoals is None else n_subgoals,
             margin=_margin(cfg.get("subgoal_margin"), level), level=level.name,
             policy_seed=seed if cfg.policy is None else -1, behaviour_tolerance=tolerance,
+            wrong_tolerance=wrong_tolerance,
             failure=lambda obs: not env.in_workspace(obs),
             expectation=PhaseExpectation(history, effect, features=phase),
             nearest=cKDTree(history.states), nn_expectation=UserExpectation(history, effect))
@@ -195,6 +221,8 @@ class Nav2D(Task):
         done = progress(path, extras["targets"], extras["radii"], reached)
         optimum = extras["optimal_steps"]
         states = episode.observations[:-1].astype(np.float64)
+        commands = _commands(setup.policy, states)
+        wrong = wrong_commands(setup.env, states, commands, setup.wrong_tolerance)
         row = {
             "policy_seed": setup.policy_seed,
             "score": score(done, episode.steps, optimum),
@@ -206,35 +234,76 @@ class Nav2D(Task):
             "n_subgoals": len(layout.subgoals),
             "steps_to_success": float(episode.steps) if episode.success else float("nan"),
             "nn_expectation_deviation": _mean_deviation(setup.nn_expectation, episode),
+            "intervention_cost": (float(np.mean(episode.ood & ~wrong)) if episode.steps
+                                  else float("nan")),
             "trajectory": path,
             "subgoals": layout.subgoals,
             "goal": layout.goal,
-            "oracle_outside": np.array([not setup.env.in_workspace(s) for s in states], dtype=bool),
-            "oracle_behaviour": self.behaviour_changes(setup, states),
+            "oracle_outside": setup.env.outside(states),
+            "oracle_behaviour": self.behaviour_changes(setup, states, commands),
+            "oracle_wrong": wrong,
         }
         return row
 
     @staticmethod
-    def behaviour_changes(setup: Nav2DSetup, states: np.ndarray) -> np.ndarray:
+    def behaviour_changes(setup: Nav2DSetup, states: np.ndarray,
+                          commands: np.ndarray | None = None) -> np.ndarray:
         """Per state: the policy's robot-axis command differs at the nearest state of D.
 
         The difference is the largest over the robot's axes, compared with
-        ``setup.behaviour_tolerance``.
+        ``setup.behaviour_tolerance``. ``commands``: the policy's actions at ``states``,
+        when already computed.
         """
         if len(states) == 0:
             return np.zeros(0, dtype=bool)
         _, index = setup.nearest.query(states, k=1, p=1)
         nearest = setup.history.states[index]
         axes = list(setup.partition.robot_axes)
-        real = np.asarray(setup.policy(states), dtype=np.float64).reshape(len(states), -1)
-        familiar = np.asarray(setup.policy(nearest), dtype=np.float64).reshape(len(states), -1)
+        real = _commands(setup.policy, states) if commands is None else commands
+        familiar = _commands(setup.policy, nearest)
         return np.abs(real[:, axes] - familiar[:, axes]).max(axis=1) > setup.behaviour_tolerance
+
+    def replay_options(self, cfg, history, episode: int) -> dict[str, Any]:
+        """Start at episode ``episode``'s first position, toward its goal (both in its first state)."""
+        first = history.states[history.episode_rows(episode)[0]]
+        return {"start": first[:2].astype(np.float64), "goal": first[2:4].astype(np.float64)}
 
     def report_figures(self, frame, root: Path, out_dir: Path) -> list[Path]:
         from ioda.tasks.nav2d.figures import plot_sweep
 
         drawn = plot_sweep(frame, root, Path(out_dir) / "nav2d_fig2.png")
         return [drawn] if drawn is not None else []
+
+
+def wrong_commands(env: Nav2DEnv, states: np.ndarray, commands: np.ndarray,
+                   tolerance: float = 0.5) -> np.ndarray:
+    """Per state: the policy's y command is not what the user expects of the robot.
+
+    The user expects y to keep moving toward the goal as in every rollout they watched
+    (the subgoals are laid out for exactly that), so a command is right when it is
+    within ``tolerance`` of the time-optimal y command, ``clip((goal_y - y) /
+    max_speed, -1, 1)``, or when y is within ``goal_radius`` of the goal's and the
+    command keeps it there. Nearly every state of the shipped histories is right by
+    this rule (97-99.8% per policy); the user's own axis, x, plays no part.
+
+    Args:
+        env: the task's env (its ``max_speed`` and ``goal_radius``).
+        states: ``(n, 4)`` real states ``[x, y, goal_x, goal_y]``.
+        commands: ``(n, 2)`` the policy's actions at ``states`` (clipped to [-1, 1] here).
+        tolerance: how far from the optimal y command a right one may be (action units).
+    """
+    gap = states[:, 3] - states[:, 1]
+    vy = np.clip(commands[:, 1], -1.0, 1.0)
+    optimal = np.clip(gap / env.max_speed, -1.0, 1.0)
+    level = (np.abs(gap) <= env.goal_radius) & (np.abs(gap - env.max_speed * vy) <= env.goal_radius)
+    return ~((np.abs(vy - optimal) <= tolerance) | level)
+
+
+def _commands(policy: Callable[[np.ndarray], np.ndarray], states: np.ndarray) -> np.ndarray:
+    """The policy's actions at ``states``, ``(n, a)`` float64 (``(0, 2)`` for no state)."""
+    if len(states) == 0:
+        return np.zeros((0, PARTITION.action_dim))
+    return np.asarray(policy(states), dtype=np.float64).reshape(len(states), -1)
 
 
 def layout_extras(layout: Layout, subgoal_radius: float, env: Nav2DEnv) -> dict[str, Any]:

@@ -2,11 +2,12 @@
 
 The setup (`SETUP`): SAC with 64x64 networks for 30,000 steps, one gradient step per
 step, 1,000 random steps first, batches of 256, keeping the checkpoint that succeeds
-most on 100 evaluation episodes of the training task (evaluated every 1,500 steps). The variants differ
+most on 100 evaluation episodes of the training task (evaluated every 1,500 steps; the
+rollout, evaluation and checkpoint are [ioda.core.training][]'s). The variants differ
 only where the paper's do (Fig. 2b, 2c): ``leave_penalty`` starts inside and
 its training episodes end when the robot leaves the workspace, so training never
 visits the plane outside; ``return`` starts outside half the time and pays for y motion
-there. The study behind that choice is [ioda.tasks.nav2d.study_training][].
+there. The study behind that choice is ``benchmarks/nav2d_training_study.py``.
 
 Example:
     python -m ioda.tasks.nav2d.train --variant leave_penalty --seed 0
@@ -15,22 +16,16 @@ Example:
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import os
 import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import torch
-from stable_baselines3 import SAC
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.env_util import make_vec_env
-from tqdm.auto import tqdm
-
+from ioda.core import training
+from ioda.core.errors import IODAError
 from ioda.core.files import atomic_write
-from ioda.core.validation import IODAError
+from ioda.core.validation import check_int
 from ioda.tasks.nav2d import policy_path
 from ioda.tasks.nav2d.env import VARIANTS, Nav2DEnv
 
@@ -42,61 +37,17 @@ ENV_KWARGS: dict[str, dict[str, Any]] = {"leave_penalty": {"leave_terminates": T
 """Per variant, how its training env differs from the task's (the variant's definition)."""
 
 
-def evaluate(policy, env: Nav2DEnv, episodes: int, seed: int) -> tuple[float, float]:
-    """Success rate (the goal reached) and mean return of ``policy(obs) -> action``."""
-    successes, returns = 0, []
-    for i in range(episodes):
-        obs, info = env.reset(seed=seed + i)
-        total, done = 0.0, False
-        while not done:
-            obs, reward, terminated, truncated, info = env.step(policy(obs))
-            total += reward
-            done = terminated or truncated
-        successes += int(info["distance"] <= env.goal_radius)
-        returns.append(total)
-    return successes / episodes, float(np.mean(returns))
+def evaluate(policy: training.Policy, env: Nav2DEnv, episodes: int, seed: int) -> dict[str, float]:
+    """``success`` (the fraction of episodes that reach the goal) and ``mean_return`` of
+    ``policy(obs) -> action`` on ``env``, episode ``i`` reset with seed ``seed + i``."""
+    runs = training.evaluate(policy, env, episodes, seed,
+                             succeeded=lambda r: r.final_info["distance"] <= env.goal_radius)
+    return {"success": runs.success, "mean_return": runs.mean_return}
 
 
-class BestCheckpoint(BaseCallback):
-    """Show a tqdm bar and save the model whenever periodic evaluation beats the best so far.
-
-    Checkpoints are ranked by success rate, then by mean return.
-    """
-
-    def __init__(self, total: int, out: Path, eval_env: Nav2DEnv, eval_freq: int,
-                 eval_episodes: int, eval_seed: int, progress: bool = True):
-        super().__init__()
-        self.total, self.out, self.eval_env = total, out, eval_env
-        self.eval_freq, self.eval_episodes, self.eval_seed = eval_freq, eval_episodes, eval_seed
-        self.best: tuple[float, float] = (-np.inf, -np.inf)
-        self.best_step = -1
-        self.next_eval = eval_freq
-        self.progress = progress
-        self.bar: tqdm | None = None
-
-    def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.total, desc="SAC", unit="step", disable=not self.progress)
-
-    def _on_step(self) -> bool:
-        self.bar.update(self.training_env.num_envs)
-        if self.num_timesteps >= self.next_eval or self.num_timesteps >= self.total:
-            self.next_eval += self.eval_freq
-            self._evaluate()
-        return True
-
-    def _evaluate(self) -> None:
-        policy = lambda obs: self.model.predict(obs, deterministic=True)[0]  # noqa: E731
-        score = evaluate(policy, self.eval_env, self.eval_episodes, self.eval_seed)
-        self.bar.set_postfix(success=f"{score[0]:.2f}", ret=f"{score[1]:.1f}",
-                             best=f"{max(self.best[0], score[0]):.2f}")
-        if score > self.best:
-            self.best, self.best_step = score, self.num_timesteps
-            buf = io.BytesIO()
-            self.model.save(buf)
-            atomic_write(self.out, lambda f: f.write(buf.getvalue()))
-
-    def _on_training_end(self) -> None:
-        self.bar.close()
+def score(result: dict[str, float]) -> tuple[float, float]:
+    """A checkpoint's rank: success rate, then mean return."""
+    return result["success"], result["mean_return"]
 
 
 def train(variant: str, seed: int, out: str | os.PathLike, *, steps: int = SETUP["steps"],
@@ -128,11 +79,14 @@ def train(variant: str, seed: int, out: str | os.PathLike, *, steps: int = SETUP
     """
     if variant not in VARIANTS:
         raise IODAError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise IODAError(f"steps must be a positive integer, got {steps!r}")
+    check_int("steps", steps, low=1)
     out = Path(out)
     if out.suffix != ".zip":
         raise IODAError(f"out must be a .zip path, got {str(out)!r}")
+    import torch
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.env_util import make_vec_env
+
     torch.set_num_threads(1)
     kwargs = {"variant": variant, **(ENV_KWARGS[variant] if env_kwargs is None else env_kwargs)}
     env = make_vec_env(Nav2DEnv, n_envs=n_envs, seed=seed, env_kwargs=kwargs)
@@ -140,13 +94,15 @@ def train(variant: str, seed: int, out: str | os.PathLike, *, steps: int = SETUP
     model = SAC("MlpPolicy", env, seed=seed, verbose=0, buffer_size=min(steps, 200_000),
                 learning_starts=min(learning_starts, steps // 2), batch_size=256,
                 policy_kwargs={"net_arch": list(net_arch)}, device="cpu")
-    callback = BestCheckpoint(steps, out, eval_env, max(1, min(eval_freq, steps)), eval_episodes,
-                              eval_seed=10_000 + seed, progress=progress)
+    checkpoint = training.BestCheckpoint(
+        out, steps, max(1, min(eval_freq, steps)),
+        lambda policy: evaluate(policy, eval_env, eval_episodes, 10_000 + seed), score,
+        progress=progress)
     t0 = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=callback)
+    model.learn(total_timesteps=steps, callback=checkpoint.callback())
     summary = {"file": out.name, "variant": variant, "seed": seed, "steps": steps,
-               "best_success": callback.best[0], "best_return": callback.best[1],
-               "best_step": callback.best_step, "eval_episodes": eval_episodes,
+               "best_success": checkpoint.best[0], "best_return": checkpoint.best[1],
+               "best_step": checkpoint.best_step, "eval_episodes": eval_episodes,
                "eval_freq": eval_freq, "learning_starts": learning_starts, "n_envs": n_envs,
                "net_arch": list(net_arch), "env_kwargs": kwargs,
                "wall_seconds": round(time.perf_counter() - t0, 1)}

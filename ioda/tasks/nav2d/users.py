@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ioda.core.episode import User
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 from ioda.tasks.nav2d.env import Nav2DEnv
 
 

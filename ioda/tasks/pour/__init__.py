@@ -11,8 +11,8 @@ from pathlib import Path
 
 import gymnasium
 
+from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
-from ioda.core.validation import IODAError
 from ioda.tasks.pour.model import BED_GOAL, BED_START, BIN_TARGET_G, BIN_X, PourLayout
 
 PACKAGE_DIR = Path(__file__).resolve().parent

@@ -30,15 +30,15 @@ level cup, so "moving too fast" is a rule on speed). Reaching ``d < 5 cm`` adds 
 the episode. Episodes are truncated after ``max_steps`` steps (500 by default, 25 s; the
 study's 60 s are 1200 steps).
 
-Speed: a bead that has come down on a bin's floor or on the ground (``REST_STEPS`` control
-steps with a vertical speed below ``REST_SPEED``) is frozen where it lies: its contacts are
-switched off and its dofs heavily damped, so it costs almost nothing; its weight still
-counts on its bin's scale. Beads in the cup or in flight are never frozen
-(``freeze_settled=False`` keeps every bead live).
+Speed: a bead that has come to rest on a bin's floor or on the ground is frozen where it
+lies, so it costs almost nothing, and its weight still counts on its bin's scale
+([`ioda.tasks.pour.beads`][ioda.tasks.pour.beads]); beads in the cup or in flight are never
+frozen (``freeze_settled=False`` keeps every bead live).
 
-Bead bookkeeping (``n_beads > 0``) is reported in ``info``: beads in the cup, counted bead
-mass per bin, scale readings per bin (MuJoCo force sensors, tared), beads lost on the floor,
-and ``spilling`` (beads left the cup during the step). A diverging simulation ends the episode
+Bead bookkeeping (``n_beads > 0``, kept by [`Beads`][ioda.tasks.pour.beads.Beads]) is
+reported in ``info``: beads in the cup, counted bead mass per bin, scale readings per bin
+(MuJoCo force sensors, tared), beads lost on the floor, and ``spilling`` (beads left the cup
+during the step). A diverging simulation ends the episode
 with ``info["error"]`` instead of raising.
 """
 
@@ -55,13 +55,14 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
+from ioda.core.validation import check_int
+from ioda.tasks.pour.beads import Beads, pour_error
 from ioda.tasks.pour.model import (
     BEAD_MASS,
     BEAD_RADIUS,
     BED_GOAL,
     BED_START,
-    BIN_TARGET_G,
     BIN_X,
     JOINT_RANGE,
     PourLayout,
@@ -79,9 +80,6 @@ GOAL_BONUS = 10.0
 STEP_COST = 0.1
 TILT_COST = 2.0  # reward lost per step at the spill roll, quadratic in the roll
 SETTLE_TIME = 0.4  # s of physics before an episode with beads, to let them come to rest
-REST_SPEED = 0.01  # m/s: a bead on a bin's floor or the ground, vertically this slow ...
-REST_STEPS = 4  # ... for this many control steps, is frozen
-FROZEN_DAMPING = 1e4  # N s/m on a frozen bead's dofs: it sinks under gravity at 2e-6 m/s
 
 # Region where the carry task samples starts and goals (x, y, z; m).
 WORKSPACE = np.array([[-0.6, 0.6], [-0.15, 0.15], [0.22, 0.42]])
@@ -96,11 +94,6 @@ _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQACC,
 )
-
-
-def pour_error(bin_masses_g, target_g: float = BIN_TARGET_G) -> float:
-    """The paper's pour error: total deficit of the bins below ``target_g`` (g)."""
-    return float(np.sum(np.maximum(target_g - np.asarray(bin_masses_g, dtype=float), 0.0)))
 
 
 class PourEnv(gym.Env):
@@ -148,8 +141,7 @@ class PourEnv(gym.Env):
             raise IODAError(f"task={task!r} is unknown: use 'carry' or 'bed'")
         if render_mode not in (None, "rgb_array"):
             raise IODAError(f"render_mode={render_mode!r} is unsupported: use None or 'rgb_array'")
-        if max_steps < 1:
-            raise IODAError(f"max_steps={max_steps} must be >= 1")
+        check_int("max_steps", max_steps, low=1)
         self.layout = PourLayout(
             n_beads=n_beads, bead_radius=bead_radius, bead_mass=bead_mass, bin_x=tuple(bin_x)
         ).validate()
@@ -161,15 +153,9 @@ class PourEnv(gym.Env):
         self.set_curriculum(curriculum)
         self.model = mujoco.MjModel.from_xml_string(build_xml(self.layout))
         self.data = mujoco.MjData(self.model)
-        bins = [self.model.body(f"bin{i}").id for i in range(self.n_bins)]
-        self._scale_tare = self.model.body_subtreemass[bins] * -self.model.opt.gravity[2]
+        self.beads = Beads(self.model, self.data, self.layout)
+        """The bead bookkeeping of the scene."""
         self.freeze_settled = bool(freeze_settled)
-        self._bead_geoms = np.array([self.model.geom(f"bead{i}").id for i in range(self.n_beads)],
-                                    dtype=int)
-        self._bead_bodies = np.array([self.model.body(f"bead{i}").id for i in range(self.n_beads)],
-                                     dtype=int)
-        self._frozen = np.zeros(self.n_beads, dtype=bool)
-        self._rest = np.zeros(self.n_beads, dtype=int)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, dtype=np.float32)
         self._renderer: mujoco.Renderer | None = None
@@ -208,63 +194,32 @@ class PourEnv(gym.Env):
 
     def bead_positions(self) -> np.ndarray:
         """Bead centres in the world frame, ``(n_beads, 3)``."""
-        return self.data.qpos[4:].reshape(-1, 7)[:, :3].copy()
+        return self.beads.positions()
 
     def beads_in_cup_mask(self) -> np.ndarray:
         """Which beads are inside the cup's inner volume (up to one radius above the rim)."""
-        lay = self.layout
-        rel = self.bead_positions() - self.data.qpos[:3]
-        c, s = np.cos(self.roll), np.sin(self.roll)
-        y_cup = c * rel[:, 1] + s * rel[:, 2]
-        z_cup = -s * rel[:, 1] + c * rel[:, 2]
-        a, h = lay.cup_half_width, lay.cup_height / 2
-        return (
-            (np.abs(rel[:, 0]) < a)
-            & (np.abs(y_cup) < a)
-            & (z_cup > -h - lay.bead_radius)
-            & (z_cup < h + lay.bead_radius)
-        )
+        return self.beads.in_cup_mask()
 
     def beads_in_bins(self) -> np.ndarray:
         """Bin index of each bead, or -1 for beads in no bin, ``(n_beads,)``."""
-        lay = self.layout
-        pos = self.bead_positions()
-        hx, hy = lay.bin_half_size
-        idx = np.full(len(pos), -1)
-        inside_y = np.abs(pos[:, 1] - lay.bin_y) < hy
-        low = pos[:, 2] < lay.bin_height + lay.bead_radius
-        for i, x in enumerate(lay.bin_x):
-            idx[(np.abs(pos[:, 0] - x) < hx) & inside_y & low] = i
-        return idx
+        return self.beads.in_bins()
 
     def bin_masses_g(self) -> np.ndarray:
         """Counted bead mass in each bin (g)."""
-        counts = np.bincount(self.beads_in_bins() + 1, minlength=self.n_bins + 1)[1:]
-        return counts * self.layout.bead_mass * 1000.0
+        return self.beads.bin_masses_g()
 
     def scale_readings_g(self) -> np.ndarray:
-        """Each bin's scale: vertical force-sensor reading minus the empty bin, in grams.
-
-        Frozen beads (see the module's Speed note) no longer press on the bin; their mass
-        is added to the reading of the bin they lie in.
-        """
-        fz = self.data.sensordata.reshape(-1, 3)[:, 2]
-        reading = (fz - self._scale_tare) / -self.model.opt.gravity[2] * 1000.0
-        if self._frozen.any():
-            where = self.beads_in_bins()[self._frozen]
-            counts = np.bincount(where[where >= 0], minlength=self.n_bins)
-            reading = reading + counts * self.layout.bead_mass * 1000.0
-        return reading
+        """Each bin's scale reading (g), frozen beads included ([Beads][ioda.tasks.pour.beads.Beads])."""
+        return self.beads.scale_readings_g()
 
     @property
     def n_frozen(self) -> int:
         """How many beads are frozen where they came to rest."""
-        return int(self._frozen.sum())
+        return int(self.beads.frozen.sum())
 
     def beads_lost(self) -> int:
         """Beads resting on the floor: not in the cup, not in a bin."""
-        on_floor = self.bead_positions()[:, 2] < 2 * self.layout.bead_radius
-        return int(np.sum(on_floor & ~self.beads_in_cup_mask() & (self.beads_in_bins() < 0)))
+        return self.beads.lost()
 
     # ------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -294,7 +249,7 @@ class PourEnv(gym.Env):
         d_prev = float(np.linalg.norm(self.goal - self.cup_pos))
         peak_speed, error = self._simulate(rate)
         if error is None and self.freeze_settled and self.n_beads:
-            self._freeze_resting()
+            self.beads.freeze_resting()
         self._steps += 1
         in_cup = int(self.beads_in_cup_mask().sum())
         spilling = in_cup < self._beads_in_cup
@@ -357,58 +312,15 @@ class PourEnv(gym.Env):
     def _place(self, start: np.ndarray) -> None:
         """Put the cup at ``start`` (xyz + roll), at rest, with the beads settled inside."""
         mujoco.mj_resetData(self.model, self.data)
-        self._thaw()
+        self.beads.thaw()
         self._target = np.clip(start, JOINT_RANGE[:, 0], JOINT_RANGE[:, 1])
         self.data.qpos[:4] = self._target
         self.data.ctrl[:] = self._target
         if self.n_beads:
-            self._place_beads()
+            self.beads.place(self.np_random)
             n_settle = round(SETTLE_TIME / self.model.opt.timestep)
             mujoco.mj_step(self.model, self.data, nstep=n_settle)
         mujoco.mj_forward(self.model, self.data)
-
-    def _place_beads(self) -> None:
-        lay = self.layout
-        jitter = 0.45 * (lay.spacing - 2 * lay.bead_radius)
-        local = lay.bead_grid() + self.np_random.uniform(-jitter, jitter, size=(lay.n_beads, 3))
-        c, s = np.cos(self.roll), np.sin(self.roll)
-        rot = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-        beads = self.data.qpos[4:].reshape(-1, 7)
-        beads[:, :3] = local @ rot.T + self.data.qpos[:3]
-        beads[:, 3:] = [1.0, 0.0, 0.0, 0.0]
-
-    def _freeze_resting(self) -> None:
-        """Freeze the beads that have lain on a bin's floor or the ground for REST_STEPS steps.
-
-        Spheres roll on without rolling friction; a bead rolling on a bin's floor or on the
-        ground cannot leave it (the walls are 8 cm high), so it is frozen too.
-        """
-        lay = self.layout
-        vel = self.data.qvel[4:].reshape(-1, 6)[:, :3]
-        low = self.bead_positions()[:, 2] < lay.bin_wall + 2.5 * lay.bead_radius  # not stacked
-        resting = low & (np.abs(vel[:, 2]) < REST_SPEED) & ~self._frozen
-        self._rest = np.where(resting, self._rest + 1, 0)
-        new = self._rest >= REST_STEPS
-        if not new.any():
-            return
-        for field in ("geom_contype", "geom_conaffinity"):
-            getattr(self.model, field)[self._bead_geoms[new]] = 0
-        for field in ("body_contype", "body_conaffinity"):  # the broadphase's filter
-            getattr(self.model, field)[self._bead_bodies[new]] = 0
-        self.model.dof_damping[4:].reshape(-1, 6)[new] = FROZEN_DAMPING
-        self.data.qvel[4:].reshape(-1, 6)[new] = 0.0
-        self._frozen |= new
-
-    def _thaw(self) -> None:
-        """Make every bead live again (on reset)."""
-        if self._frozen.any():
-            for field in ("geom_contype", "geom_conaffinity"):
-                getattr(self.model, field)[self._bead_geoms] = 1
-            for field in ("body_contype", "body_conaffinity"):
-                getattr(self.model, field)[self._bead_bodies] = 1
-            self.model.dof_damping[4:] = 0.0
-        self._frozen[:] = False
-        self._rest[:] = 0
 
     def _simulate(self, rate: np.ndarray) -> tuple[float, str | None]:
         """Run the substeps with ramping servo targets; return peak speed and any error."""
@@ -456,13 +368,3 @@ class PourEnv(gym.Env):
             "pour_error_g": pour_error(self.bin_masses_g()),
             "is_success": False,
         }
-
-
-def save_video(frames, path, fps: float = PourEnv.metadata["render_fps"]) -> None:
-    """Write RGB ``frames`` (a sequence of ``(h, w, 3)`` uint8 arrays) to a looping GIF."""
-    from PIL import Image
-
-    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-    if not images:
-        raise IODAError("save_video needs at least one frame")
-    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)

@@ -19,24 +19,22 @@ import argparse
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.cm import ScalarMappable
+from matplotlib.collections import LineCollection
+from matplotlib.colors import LinearSegmentedColormap, Normalize
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
+from ioda.core.controller import CONDITIONS
+from ioda.core.files import save_figure
+from ioda.core.results import read_jobs
+from ioda.stats import mean_ci
+from ioda.tasks.pour.env import CONTROL_DT
+from ioda.tasks.pour.model import BED_GOAL, BED_START, PourLayout
+from ioda.tasks.pour.task import STILL_SPEED
 
-from ioda.core.files import save_figure  # noqa: E402
-from ioda.core.results import ARRAYS_NPZ, RESULTS_CSV, SUMMARY_JSON  # noqa: E402
-from ioda.report.stats import mean_ci  # noqa: E402
-from ioda.tasks.pour.env import CONTROL_DT  # noqa: E402
-from ioda.tasks.pour.model import BED_GOAL, BED_START, PourLayout  # noqa: E402
-from ioda.tasks.pour.task import STILL_SPEED  # noqa: E402
-
-CONDITIONS = ("rl", "stop", "ioda")
 COLOURS = {"rl": "#c44e52", "stop": "#dd8452", "ioda": "#4c72b0"}
 
 
@@ -55,20 +53,19 @@ def still_runs(speed: np.ndarray, threshold: float = STILL_SPEED) -> np.ndarray:
 
 
 def load_trials(root: str | Path) -> list[dict]:
-    """Every pour trial under ``root``: its results row plus ``trajectory`` and ``speed``."""
+    """Every pour trial under ``root``: its results row plus ``trajectory`` and ``speed``.
+
+    Only complete jobs are read ([ioda.core.results.read_jobs][]); failed ones hold no trials.
+    """
     root = Path(root)
     trials = []
-    for summary in sorted(root.rglob(SUMMARY_JSON)):
-        job = summary.parent
-        if not (job / RESULTS_CSV).exists():
+    for job in read_jobs(root):
+        if job.error is not None or "task" not in job.rows or not (job.rows["task"] == "pour").any():
             continue
-        rows = pd.read_csv(job / RESULTS_CSV, keep_default_na=False, na_values=[""])
-        with np.load(job / ARRAYS_NPZ, allow_pickle=False) as arrays:
-            for i, row in enumerate(rows.to_dict("records")):
-                if row.get("task") != "pour" or f"trajectory_{i}" not in arrays:
-                    continue
-                trials.append({**row, "job": str(job), "trajectory": arrays[f"trajectory_{i}"],
-                               "speed": arrays[f"speed_{i}"]})
+        for row, arrays in zip(job.rows.to_dict("records"), job.trial_arrays(), strict=True):
+            if row.get("task") == "pour" and "trajectory" in arrays:
+                trials.append({**row, "job": str(job.folder), "trajectory": arrays["trajectory"],
+                               "speed": arrays["speed"]})
     if not trials:
         raise FileNotFoundError(f"no pour trials (results.csv + trajectories.npz) under {str(root)!r}")
     return trials
@@ -102,10 +99,11 @@ def plot_trajectories(trials: list[dict], path: str | Path, still_cap: float = 2
     users = users or sorted({t["user"] for t in trials})
     conditions = [c for c in CONDITIONS if any(t["condition"] == c for t in trials)]
     layout = PourLayout(n_beads=0)
-    fig, axes = plt.subplots(len(users), len(conditions), squeeze=False, layout="constrained",
-                             figsize=(3.3 * len(conditions) + 0.9, 1.75 * len(users) + 0.5))
+    fig = Figure(figsize=(3.3 * len(conditions) + 0.9, 1.75 * len(users) + 0.5),
+                 layout="constrained")
+    axes = fig.subplots(len(users), len(conditions), squeeze=False)
     cmap = LinearSegmentedColormap.from_list("still", ["0.3", "#f4a582", "#b2182b", "#4a0010"])
-    norm = plt.Normalize(0.0, still_cap)
+    norm = Normalize(0.0, still_cap)
     for r, user in enumerate(users):
         for c, condition in enumerate(conditions):
             ax = axes[r][c]
@@ -135,7 +133,7 @@ def plot_trajectories(trials: list[dict], path: str | Path, still_cap: float = 2
                 ax.set_xlabel("x along the bed (m)", fontsize=7)
             if c == 0:
                 ax.set_ylabel("y (m)", fontsize=7)
-    sm = plt.cm.ScalarMappable(cmap=cmap, norm=norm)
+    sm = ScalarMappable(cmap=cmap, norm=norm)
     fig.colorbar(sm, ax=axes, shrink=0.8, pad=0.01).set_label(
         f"time the cup stood still there (s, capped at {still_cap:g})", fontsize=7)
     fig.suptitle("pour (paper Fig. 5): cup paths over the five bins, start (dot) to goal (star)",
@@ -146,7 +144,8 @@ def plot_trajectories(trials: list[dict], path: str | Path, still_cap: float = 2
 def plot_performance(trials: list[dict], path: str | Path) -> Path:
     """Fig. 4: pour error (mean, 95% CI) and time on task (mean, SD) per condition and user."""
     frame, users, conditions = _scalars(trials)
-    fig, axes = plt.subplots(2, 1, figsize=(1.6 + 1.4 * len(users) * len(conditions) / 2, 5.2))
+    fig = Figure(figsize=(1.6 + 1.4 * len(users) * len(conditions) / 2, 5.2))
+    axes = fig.subplots(2, 1)
     width = 0.8 / max(len(conditions), 1)
     for k, condition in enumerate(conditions):
         for ax, column, spread in ((axes[0], "pour_error", "ci"), (axes[1], "time_on_task", "sd")):
@@ -176,8 +175,8 @@ def plot_bins(trials: list[dict], path: str | Path) -> Path:
     frame, users, conditions = _scalars(trials)
     bins = sorted((c for c in frame.columns if c.startswith("bin_") and c.endswith("_g")),
                   key=lambda c: int(c.split("_")[1]))
-    fig, axes = plt.subplots(1, len(users), squeeze=False, sharey=True,
-                             figsize=(1.2 + 3.2 * len(users), 2.8))
+    fig = Figure(figsize=(1.2 + 3.2 * len(users), 2.8))
+    axes = fig.subplots(1, len(users), squeeze=False, sharey=True)
     width = 0.8 / max(len(conditions), 1)
     for ax, user in zip(axes[0], users, strict=True):
         for k, condition in enumerate(conditions):

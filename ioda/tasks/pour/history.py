@@ -34,9 +34,12 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from ioda.core.controller import sb3_policy
+from ioda.core.errors import IODAError
 from ioda.core.files import atomic_write, read_npz
 from ioda.core.history import History
-from ioda.core.validation import IODAError
+from ioda.core.training import rollout
+from ioda.core.validation import check_int
 from ioda.tasks.pour import history_path, policy_path
 from ioda.tasks.pour.env import CONTROL_DT, PourEnv
 from ioda.tasks.pour.model import BED_GOAL, BED_START, BIN_X
@@ -52,22 +55,18 @@ MAX_STEPS = 500
 HISTORY_COMMAND = "python -m ioda.tasks.pour.history --policy-seed {seed} --rollouts 100 --out {path}"
 
 
-def rollout(model, env: PourEnv, seed: int, options: dict | None = None) -> tuple[np.ndarray, ...]:
-    """One deterministic carry: ``(states, next_states, actions)`` and the goal."""
-    obs, _ = env.reset(seed=seed, options=options)
-    states, nexts, actions = [], [], []
-    done = False
-    while not done:
-        action, _ = model.predict(obs, deterministic=True)
-        action = np.clip(action, -1.0, 1.0)
-        next_obs, _, terminated, truncated, info = env.step(action)
-        if "error" in info:
-            raise IODAError(f"carry rollout (seed {seed}) diverged: {info['error']}")
-        states.append(obs)
-        nexts.append(next_obs)
-        actions.append(action)
-        obs, done = next_obs, terminated or truncated
-    return np.array(states), np.array(nexts), np.array(actions), env.goal.copy()
+def record_carry(policy, env: PourEnv, seed: int, options: dict | None = None) -> tuple[np.ndarray, ...]:
+    """One deterministic carry of ``policy`` (``obs -> action``, clipped to the action space):
+    ``(states, next_states, actions)`` and the goal.
+
+    Raises:
+        IODAError: when the simulation diverged.
+    """
+    record = rollout(policy, env, seed, options, clip=True)
+    if "error" in record.final_info:
+        raise IODAError(f"carry rollout (seed {seed}) diverged: {record.final_info['error']}")
+    obs = record.observations
+    return np.array(obs[:-1]), np.array(obs[1:]), np.array(record.actions), env.goal.copy()
 
 
 def collect_history(model, rollouts: int = 100, seed: int = 0, max_steps: int = MAX_STEPS,
@@ -89,16 +88,16 @@ def collect_history(model, rollouts: int = 100, seed: int = 0, max_steps: int = 
     Raises:
         IODAError: for a negative ``rollouts``, or a carry whose simulation diverged.
     """
-    if isinstance(rollouts, bool) or not isinstance(rollouts, int | np.integer) or rollouts < 0:
-        raise IODAError(f"rollouts must be a non-negative integer, got {rollouts!r}")
+    check_int("rollouts", rollouts, low=0)
     bed = PourEnv(n_beads=0, task="bed", max_steps=max_steps)
     carry = PourEnv(n_beads=0, task="carry", max_steps=max_steps, start_roll_deg=start_roll_deg)
     jobs = [(bed, seed, None)]
     jobs += [(bed, seed, {"start": BED_START, "goal": goal}) for goal in FAMILIAR_GOALS]
     jobs += [(carry, seed + i, None) for i in range(rollouts)]
+    policy = sb3_policy(model)
     parts, goals = [], []
     for ep, (env, ep_seed, options) in enumerate(tqdm(jobs, desc="carries", disable=not progress)):
-        s, n, a, goal = rollout(model, env, ep_seed, options)
+        s, n, a, goal = record_carry(policy, env, ep_seed, options)
         parts.append((s, np.full(len(s), ep, dtype=np.int64), n, a))
         goals.append(goal)
     states, ids, nexts, actions = (np.concatenate(c) for c in zip(*parts, strict=True))

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 BIN_X: tuple[float, ...] = (-0.4, -0.2, 0.0, 0.2, 0.4)
 """Bin centres along x (m)."""
@@ -224,6 +224,30 @@ def _bead_bodies(lay: PourLayout) -> list[str]:
     ]
 
 
+def _gantry(lay: PourLayout) -> str:
+    """The x, y and z slide carriages, each carrying the next, the last the cup on its roll hinge."""
+    inertia = " ".join(f"{v:g}" for v in CUP_INERTIA)
+    lo, hi = JOINT_RANGE[3]
+    xml = (f'          <body name="cup" gravcomp="1">\n'
+           f'            <joint name="roll" type="hinge" axis="1 0 0" range="{lo:g} {hi:g}"\n'
+           f'                   armature="{ROLL_ARMATURE:g}"/>\n'
+           f'            <inertial pos="0 0 0" mass="{CUP_MASS:g}" diaginertia="{inertia}"/>\n'
+           f'            <site name="cup" size="0.01" rgba="1 0 0 1"/>\n'
+           f'            {"".join(_cup_geoms(lay))}\n'
+           f'          </body>')
+    for depth in (2, 1, 0):  # innermost first: z carries the cup, y carries z, x carries y
+        axis, pad = "xyz"[depth], " " * (4 + 2 * depth)
+        direction = " ".join("1" if i == depth else "0" for i in range(3))
+        lo, hi = JOINT_RANGE[depth]
+        xml = (f'{pad}<body name="carriage_{axis}" gravcomp="1">\n'
+               f'{pad}  <joint name="{axis}" type="slide" axis="{direction}" range="{lo:g} {hi:g}"\n'
+               f'{pad}         armature="{SLIDE_ARMATURE:g}"/>\n'
+               f'{pad}  <inertial pos="0 0 0" mass="{CARRIAGE_MASS:g}" diaginertia="1e-4 1e-4 1e-4"/>\n'
+               f'{xml}\n'
+               f'{pad}</body>')
+    return xml.lstrip()
+
+
 def build_xml(layout: PourLayout | None = None) -> str:
     """Build the MJCF XML string for ``layout`` (validated first).
 
@@ -244,7 +268,6 @@ def build_xml(layout: PourLayout | None = None) -> str:
     )
     sensors = "".join(f'<force name="scale{i}" site="scale{i}"/>' for i in range(len(lay.bin_x)))
     bins = "".join(_bin_body(i, x, lay) for i, x in enumerate(lay.bin_x))
-    inertia = " ".join(f"{v:g}" for v in CUP_INERTIA)
     return f"""<mujoco model="ioda_pour">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" solver="CG" cone="elliptic" tolerance="1e-6" iterations="50"
@@ -263,28 +286,7 @@ def build_xml(layout: PourLayout | None = None) -> str:
     <camera name="side" pos="1.0 -1.2 0.75" xyaxes="0.768 0.640 0 -0.239 0.287 0.927"/>
     <geom name="floor" type="plane" size="2 2 0.1" rgba="0.75 0.7 0.6 1" class="solid"/>
     {bins}
-    <body name="carriage_x" gravcomp="1">
-      <joint name="x" type="slide" axis="1 0 0" range="{rng[0, 0]:g} {rng[0, 1]:g}"
-             armature="{SLIDE_ARMATURE:g}"/>
-      <inertial pos="0 0 0" mass="{CARRIAGE_MASS:g}" diaginertia="1e-4 1e-4 1e-4"/>
-      <body name="carriage_y" gravcomp="1">
-        <joint name="y" type="slide" axis="0 1 0" range="{rng[1, 0]:g} {rng[1, 1]:g}"
-               armature="{SLIDE_ARMATURE:g}"/>
-        <inertial pos="0 0 0" mass="{CARRIAGE_MASS:g}" diaginertia="1e-4 1e-4 1e-4"/>
-        <body name="carriage_z" gravcomp="1">
-          <joint name="z" type="slide" axis="0 0 1" range="{rng[2, 0]:g} {rng[2, 1]:g}"
-                 armature="{SLIDE_ARMATURE:g}"/>
-          <inertial pos="0 0 0" mass="{CARRIAGE_MASS:g}" diaginertia="1e-4 1e-4 1e-4"/>
-          <body name="cup" gravcomp="1">
-            <joint name="roll" type="hinge" axis="1 0 0" range="{rng[3, 0]:g} {rng[3, 1]:g}"
-                   armature="{ROLL_ARMATURE:g}"/>
-            <inertial pos="0 0 0" mass="{CUP_MASS:g}" diaginertia="{inertia}"/>
-            <site name="cup" size="0.01" rgba="1 0 0 1"/>
-            {"".join(_cup_geoms(lay))}
-          </body>
-        </body>
-      </body>
-    </body>
+    {_gantry(lay)}
     {"".join(_bead_bodies(lay))}
   </worldbody>
   <actuator>{servos}</actuator>

@@ -14,6 +14,10 @@ Two labels per step, each independent of any detector:
 [flag_rates][ioda.tasks.pour.oracle.flag_rates] turns a run's per-step flags into true- and
 false-positive rates against a label; the run's detection AUROC against each label comes
 from the detector's per-step scores, which the episode loop records ([ioda.core.detection][]).
+[intervention_cost][ioda.tasks.pour.oracle.intervention_cost] is what IODA's flags cost:
+the share of the projected steps on which the unaltered policy was right, "right" being
+the behavioural label's negative (the policy drives the cup's x, y, z as it did in D in the
+same robot situation, so the tilt did not change what the robot does).
 """
 
 from __future__ import annotations
@@ -22,8 +26,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.validation import IODAError
 
 ROLL, ROLL_RATE = 3, 7  # the wrist entries of the observation
 ROBOT_AXES = [0, 1, 2]  # the action axes the policy drives
@@ -102,3 +106,19 @@ def flag_rates(flags, label) -> tuple[float, float]:
     tpr = float(flags[label].mean()) if label.any() else float("nan")
     fpr = float(flags[~label].mean()) if (~label).any() else float("nan")
     return tpr, fpr
+
+
+def intervention_cost(flags, right) -> float:
+    """Of the steps flagged (and so projected), the share on which the policy was ``right``.
+
+    NaN when no step was flagged (``never``, or a condition without IODA): nothing was
+    projected, so nothing was projected needlessly.
+
+    Example:
+        >>> intervention_cost([True, True, True, False], [True, False, False, True])
+        0.3333333333333333
+    """
+    flags, right = np.asarray(flags, dtype=bool), np.asarray(right, dtype=bool)
+    if flags.shape != right.shape:
+        raise IODAError(f"flags {flags.shape} and right {right.shape} must have one entry per step")
+    return float(right[flags].mean()) if flags.any() else float("nan")

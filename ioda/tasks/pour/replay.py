@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.validation import IODAError
 from ioda.tasks.pour.history import BED_EPISODE
 
 

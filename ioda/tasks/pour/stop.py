@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ioda.core.controller import EpisodePredicate
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 
 
 class SpillWatch(EpisodePredicate):

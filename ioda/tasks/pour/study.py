@@ -7,11 +7,11 @@ For every level and user of a sweep, over the trials of the three conditions:
   share of the two fullest bins, how far the cup went away from the user, and the
   deviation from the watched carry;
 * the paper's claims, each as an independent-samples t-test with its JZS Bayes factor
-  (Cauchy prior, r = 1/sqrt(2), as in the paper; [ioda.report.stats.compare][]): pour error
+  (Cauchy prior, r = 1/sqrt(2), as in the paper; [ioda.stats.ttest.compare][]): pour error
   IODA < RL, IODA < STOP, STOP < RL (H2); time on task IODA < STOP; STOP pours into one or two
   flowers (top-two share STOP > IODA); RL moves away from the user (``away_m`` RL > IODA);
   and H3, pour error correlating with the expectation deviation and with the deviation from
-  the watched carry ([ioda.report.stats.correlation][]). A claim *holds* when the
+  the watched carry ([ioda.stats.pearson.correlation][]). A claim *holds* when the
   difference has the paper's sign and p < 0.05;
 * where each condition's error comes from: the mean pour error by the tip the user chose
   and by carry policy seed, the beads lost to the floor, the trials that put beads into
@@ -30,12 +30,12 @@ import math
 from pathlib import Path
 
 import pandas as pd
-from scipy import stats as sps
 
+from ioda.core.controller import CONDITIONS
 from ioda.core.files import atomic_write
-from ioda.report.stats import compare, correlation, mean_ci
+from ioda.core.results import collect
+from ioda.stats import compare, correlation, format_mean_ci, mean_ci, nested_mean_ci
 
-CONDITIONS = ("rl", "stop", "ioda")
 COLUMNS = [("time_on_task", "time on task (s)"), ("flowers_watered", "flowers watered"),
            ("top_two_share", "top-two share"), ("away_m", "away from user (m)"),
            ("phase_deviation_m", "deviation from watched carry (m)"),
@@ -55,18 +55,12 @@ CORRELATIONS = [("H3: pour error rises with the expectation deviation", "expecta
 
 
 def seed_ci(frame: pd.DataFrame, column: str, confidence: float = 0.95) -> tuple[float, float]:
-    """Mean over policy seeds of each seed's mean, with the t-interval's half-width."""
+    """Mean over policy seeds of each seed's mean, with the t-interval's half-width
+    (NaN with one seed)."""
     if "policy_seed" not in frame or frame["policy_seed"].nunique() < 2:
         return float(frame[column].mean()), math.nan
-    means = frame.groupby("policy_seed")[column].mean().to_numpy()
-    half = sps.t.ppf(0.5 + confidence / 2, len(means) - 1) * means.std(ddof=1) / math.sqrt(len(means))
-    return float(means.mean()), float(half)
-
-
-def _fmt(value: float, half: float = math.nan, digits: int = 3) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "n/a"
-    return f"{value:.{digits}g}" if math.isnan(half) else f"{value:.{digits}g} ± {half:.2g}"
+    mean, half, _ = nested_mean_ci(frame[column], frame["policy_seed"], confidence)
+    return mean, half
 
 
 def claim_rows(group: pd.DataFrame) -> list[dict]:
@@ -101,15 +95,15 @@ def condition_table(group: pd.DataFrame) -> str:
         g = group[group["condition"] == condition]
         if g.empty:
             continue
-        cells = [condition, str(len(g)), _fmt(*mean_ci(g["pour_error"])),
-                 _fmt(*seed_ci(g, "pour_error"))]
+        cells = [condition, str(len(g)), format_mean_ci(*mean_ci(g["pour_error"])),
+                 format_mean_ci(*seed_ci(g, "pour_error"))]
         for column, _ in COLUMNS:
             if column not in g:
                 cells.append("n/a")
             elif column == "time_on_task":
                 cells.append(f"{g[column].mean():.3g} (SD {g[column].std(ddof=1):.2g})")
             else:
-                cells.append(_fmt(*mean_ci(g[column])))
+                cells.append(format_mean_ci(*mean_ci(g[column])))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -202,8 +196,6 @@ def write_study(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point; returns the exit code."""
-    from ioda.report.collect import collect
-
     parser = argparse.ArgumentParser(description="The paper's comparisons on a pour sweep")
     parser.add_argument("source", type=Path, help="a sweep directory, or a collected results.csv")
     parser.add_argument("--out", type=Path, default=None, help="where to write (default: SOURCE)")

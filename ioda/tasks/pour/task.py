@@ -32,12 +32,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ioda.core.episode import Episode
+from ioda.core.errors import IODAError
 from ioda.core.expectation import UserExpectation
 from ioda.core.inputs import load_history, require_file
 from ioda.core.partition import Partition
 from ioda.core.policy_files import load_sac_actor
 from ioda.core.task import Task, TaskSetup, Trial
-from ioda.core.validation import IODAError
 from ioda.tasks.pour.model import BIN_TARGET_G, BIN_X
 
 log = logging.getLogger("ioda.bench")
@@ -106,7 +106,7 @@ class Pour(Task):
     conf_dir: ClassVar[Path] = Path(__file__).parent / "conf"
     columns: ClassVar[dict[str, str]] = {
         "pour_error": "the paper's phi = sum over bins of max(68 g - b_i, 0), in g",
-        "bin_1_g .. bin_N_g": "beads (g) in each bin after settling",
+        "bin_*_g": "beads (g) in each bin after settling (bin_1_g .. bin_N_g)",
         "time_on_task": "seconds until the goal or the time limit",
         "reached_goal": "the robot reached its goal",
         "beads_lost": "beads neither in the cup nor in a bin",
@@ -120,12 +120,18 @@ class Pour(Task):
         "tilted_fraction": "steps with the cup tilted beyond anything in D (oracle)",
         "behaviour_fraction": "steps where the policy's x/y/z command differs from D's in the same "
                               "robot situation (oracle)",
-        "tpr_tilted, fpr_tilted": "IODA's flags against the tilt oracle (NaN: no such step)",
-        "tpr_behaviour, fpr_behaviour": "IODA's flags against the behavioural oracle",
+        "tpr_tilted": "IODA's flags' true-positive rate against the tilt oracle (NaN: no such step)",
+        "fpr_tilted": "IODA's flags' false-positive rate against the tilt oracle (NaN: no such step)",
+        "tpr_behaviour": "IODA's flags' true-positive rate against the behavioural oracle",
+        "fpr_behaviour": "IODA's flags' false-positive rate against the behavioural oracle",
+        "intervention_cost": "of the steps IODA projected, the share where the unaltered policy was "
+                             "right (the behavioural oracle: its x/y/z command is D's in the same "
+                             "robot situation); NaN: none projected",
         "imagined_bed_fraction": "of IODA's imagined states, the share from the watched bed carry",
         "imagined_start_fraction": "of IODA's imagined states, the share from a carry's first 20 steps",
         "policy_seed": "training seed of the carry policy (-1: a policy given by file)",
-        "trial_cpu_s, trial_wall_s": "CPU and wall seconds the trial took (before settling)",
+        "trial_cpu_s": "CPU seconds the trial took (before settling)",
+        "trial_wall_s": "wall seconds the trial took (before settling)",
         "max_roll_deg": "the largest roll the cup reached, deg",
         "error": "the simulation's divergence message, if any",
         "tip": "which way the user tipped the cup (+1: mouth toward -y)",
@@ -285,6 +291,8 @@ class Pour(Task):
         for name, label in (("tilted", tilted), ("behaviour", changed)):
             tpr, fpr = oracle.flag_rates(episode.ood, label)
             result.update({f"tpr_{name}": tpr, f"fpr_{name}": fpr})
+        result["intervention_cost"] = (oracle.intervention_cost(episode.ood, ~changed)
+                                       if setup.behaviour is not None else float("nan"))
         result.update({
             "trajectory": cups.astype(np.float32),
             "speed": speed.astype(np.float32),
@@ -294,6 +302,17 @@ class Pour(Task):
             "oracle_behaviour": changed,
         })
         return result
+
+    def replay_options(self, cfg, history, episode: int) -> dict[str, Any]:
+        """Start the carry at episode ``episode``'s first cup pose, toward its recorded goal."""
+        from ioda.tasks.pour import history_path
+        from ioda.tasks.pour.history import episode_goals
+
+        path = cfg.history or history_path(cfg.get("policy_seed", 0))
+        goal = np.asarray(episode_goals(path)[episode], dtype=np.float64)
+        first = history.states[history.episode_rows(episode)[0]].astype(np.float64)
+        cup = goal - first[:3]  # observations hold goal - cup position
+        return {"start": np.append(cup, first[3]), "goal": goal}
 
     def report_figures(self, frame, root: Path, out_dir: Path) -> list[Path]:
         from ioda.tasks.pour.figures import report_figures

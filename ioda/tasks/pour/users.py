@@ -16,7 +16,11 @@ The study's observed strategies are options of these two (presets in ``conf/user
 pours each flower for as long as it planned, then does not start the next pour before the
 cup has come as far as it had in the watched carry); ``reactive_late`` is the RL
 participant who waited until the cup was almost at the end of the bed and poured while the
-robot moved back (``start_x`` and ``order="any"``).
+robot moved back (``start_x`` and ``order="any"``). ``expectation_upright`` and
+``reactive_upright`` set the cup upright between flowers (``hold_deg=0``; ``back_deg``
+past any pour angle) where the paper's two hold it tilted: between pours the cup then
+passes through rolls D knows, where the unaltered policy carries as in D, and a detector
+that flags those states too (``always``) takes the policy's own correction away.
 
 Every user returns a roll-rate command ``(1,)`` in ``[-1, 1]`` (action axis 3), acts on
 what it perceived ``lag_steps`` steps ago (the roll it feels as well as what it sees), adds
@@ -38,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from ioda.core.episode import User
-from ioda.core.validation import IODAError
+from ioda.core.errors import IODAError
 from ioda.tasks.pour.env import CONTROL_DT, MAX_ROLL_RATE
 from ioda.tasks.pour.model import BIN_TARGET_G, BIN_X
 
@@ -183,7 +187,6 @@ class ExpectationUser(PourUser):
         """Forget the trial: the plan's clock back to 0."""
         super().reset()
         self.clock, self._clock_step, self._held = 0.0, 0, False
-        self.waited_s = 0.0
 
     def planned_roll(self, t) -> np.ndarray:
         """The planned roll (deg) at times ``t`` (s): the slowest plan that meets every window.
@@ -220,7 +223,6 @@ class ExpectationUser(PourUser):
         for gate in self.gates:
             if self.clock < gate <= t + CONTROL_DT and progress < gate:
                 t, self._held = min(t, gate - 1e-9), True
-                self.waited_s += advance
                 break
         self.clock = t
         return t

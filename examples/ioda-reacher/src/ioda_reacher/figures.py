@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from ioda.core.files import atomic_path
-from ioda.core.results import ARRAYS_NPZ
+from ioda.core.files import save_figure
+from ioda.core.results import IncompleteJob, read_job
 
 
 def _label(row) -> str:
@@ -18,11 +18,11 @@ def _label(row) -> str:
 
 def _distances(job_dir: Path, episodes) -> list[np.ndarray]:
     """Each listed episode's fingertip-to-target distance per step, from the job's arrays."""
-    path = job_dir / ARRAYS_NPZ
-    if not path.is_file():
+    try:
+        arrays = read_job(job_dir).arrays()
+    except (IncompleteJob, OSError, ValueError):
         return []
-    with np.load(path, allow_pickle=False) as arrays:
-        return [arrays[f"distance_{int(e)}"] for e in episodes if f"distance_{int(e)}" in arrays]
+    return [arrays[f"distance_{int(e)}"] for e in episodes if f"distance_{int(e)}" in arrays]
 
 
 def plot_distances(frame: pd.DataFrame, root: str | Path, path: str | Path) -> Path | None:
@@ -41,14 +41,12 @@ def plot_distances(frame: pd.DataFrame, root: str | Path, path: str | Path) -> P
         rows = rows[rows["final_distance"].notna()]
     if rows.empty:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     rows = rows.assign(label=rows.apply(_label, axis=1))
     names = sorted(rows["label"].unique())
-    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 1.8 + 0.3 * len(names)))
+    fig = Figure(figsize=(9, 1.8 + 0.3 * len(names)))
+    left, right = fig.subplots(1, 2)
     for i, name in enumerate(names):
         group = rows[rows["label"] == name]
         jitter = np.random.default_rng(i).uniform(-0.15, 0.15, len(group))
@@ -67,7 +65,4 @@ def plot_distances(frame: pd.DataFrame, root: str | Path, path: str | Path) -> P
     right.legend(fontsize=6)
     fig.suptitle("reacher", fontsize=9)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)

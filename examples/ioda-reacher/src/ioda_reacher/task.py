@@ -17,6 +17,7 @@ import numpy as np
 from ioda import Episode, IODAError, Partition, Task, TaskSetup, Trial, User, UserExpectation
 from ioda.core.inputs import load_history, require_file
 from ioda.core.policy_files import load_sac_actor
+from ioda.core.validation import check_float, check_int
 
 from ioda_reacher import HISTORY, POLICY, arm
 from ioda_reacher.expectation import shoulder_response, user_effect
@@ -32,20 +33,6 @@ class ReacherSetup(TaskSetup):
     """A reacher run: the shared parts, and how close to the target counts as reached (m)."""
 
     success_radius: float = 0.02
-
-
-def _positive_int(cfg, key: str) -> int:
-    value = cfg[key]
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise IODAError(f"task.{key}={value!r} must be a positive integer")
-    return value
-
-
-def _non_negative(cfg, key: str, unit: str) -> float:
-    value = cfg[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
-        raise IODAError(f"task.{key}={value!r} must be a number >= 0 ({unit})")
-    return float(value)
 
 
 class Reacher(Task):
@@ -72,10 +59,12 @@ class Reacher(Task):
     def setup(self, cfg) -> ReacherSetup:
         import gymnasium as gym
 
-        max_steps = _positive_int(cfg, "max_steps")
-        success_radius = _non_negative(cfg, "success_radius", "m")
-        failure = MovingAway(_non_negative(cfg, "stop_distance", "m"),
-                             _non_negative(cfg, "stop_speed", "m/s"))
+        # ioda-bench types task.yaml by its defaults (task.max_steps=abc does not compose);
+        # what is left to check is the range.
+        max_steps = check_int("task.max_steps", cfg.max_steps, low=1)
+        success_radius = check_float("task.success_radius", cfg.success_radius, low=0)
+        failure = MovingAway(check_float("task.stop_distance", cfg.stop_distance, low=0),
+                             check_float("task.stop_speed", cfg.stop_speed, low=0))
         history = load_history(cfg.history, HISTORY,
                                HISTORY_COMMAND.format(path=cfg.history or HISTORY),
                                cfg.history_rollouts)

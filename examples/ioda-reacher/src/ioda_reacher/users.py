@@ -11,7 +11,8 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
-from ioda import IODAError, User
+from ioda import User
+from ioda.core.validation import check_float, check_int
 
 from ioda_reacher import arm
 
@@ -41,16 +42,10 @@ class ShoulderUser(User):
 
     def __init__(self, gain: float = 1.0, damping: float = 0.1, noise: float = 0.0,
                  lag_steps: int = 0, rng: np.random.Generator | None = None):
-        if not gain > 0:
-            raise IODAError(f"gain must be > 0, got {gain!r}")
-        if not damping >= 0:
-            raise IODAError(f"damping must be >= 0, got {damping!r}")
-        if not noise >= 0:
-            raise IODAError(f"noise must be a std >= 0, got {noise!r}")
-        if isinstance(lag_steps, bool) or not isinstance(lag_steps, int | np.integer) or lag_steps < 0:
-            raise IODAError(f"lag_steps must be an integer >= 0, got {lag_steps!r}")
-        self.gain, self.damping, self.noise = float(gain), float(damping), float(noise)
-        self.lag_steps = int(lag_steps)
+        self.gain = check_float("gain", gain, low=0, low_open=True)
+        self.damping = check_float("damping", damping, low=0)
+        self.noise = check_float("noise", noise, low=0)
+        self.lag_steps = check_int("lag_steps", lag_steps, low=0)
         self.rng = rng if rng is not None else np.random.default_rng()
         self.reset()
 

@@ -1,7 +1,7 @@
 # @package _global_
 # Every registered detector x metric x search under IODA on nav2d (third-party plugins too),
-# at the far level (where the unaltered policies fail the user: rl success 0.68 on
-# leave_penalty, 0.12 on return, over the five policy seeds), policy seed 0.
+# at the far level (subgoals 2.2-3.0 beyond the workspace, where the unaltered policies
+# fail the user most), policy seed 0.
 #   ioda-bench +experiment=compare_nav2d hydra/launcher=joblib
 defaults:
   - override /task: nav2d

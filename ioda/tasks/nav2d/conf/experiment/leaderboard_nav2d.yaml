@@ -1,8 +1,10 @@
 # @package _global_
 # The detector leaderboard (docs/leaderboard.md): every registered detector, built-in and
 # third-party, under IODA with the paper's L1 metric and an exact search (kd-tree), over
-# levels x variants x policy seeds: 4 x 2 x 5 settings per detector, 20 episodes each
-# (six built-in detectors: 240 jobs, 1139 s on one core of a 2-core CPU machine).
+# levels x variants x policy seeds: 5 x 2 x 5 runs per detector, 20 episodes each (the
+# size benchmarks/power.py chose: benchmarks/results/power.md).
+# unseen_goals is the benign-OOD level (flagging its unfamiliar states costs), sparse the
+# one where D is sparse; near, mid and far test how far the policy's behaviour carries.
 #   ioda-bench +experiment=leaderboard_nav2d hydra.sweep.dir=outputs/leaderboard_nav2d
 #   ioda-report outputs/leaderboard_nav2d
 defaults:
@@ -18,6 +20,6 @@ hydra:
   sweeper:
     params:
       detector: glob(*)
-      task.level: near,mid,sparse,far
+      task.level: near,mid,sparse,far,unseen_goals
       task.variant: leave_penalty,return
       task.policy_seed: range(5)

@@ -1,7 +1,8 @@
 # @package _global_
 # The paper's simulation (Fig. 2): rl / stop / ioda (Deep SVDD + L1) on both variants at
-# every level, replicated over the five shipped policies of each variant (policy seeds):
-# 120 jobs, 854 s on one core of a 2-core CPU machine.
+# the levels near, mid, sparse and far (the benign-OOD level unseen_goals is on the
+# leaderboard), replicated over the five shipped policies of each variant (policy
+# seeds): 120 jobs.
 #   ioda-bench +experiment=paper_nav2d hydra.sweep.dir=outputs/paper_nav2d
 #   ioda-report outputs/paper_nav2d
 defaults:

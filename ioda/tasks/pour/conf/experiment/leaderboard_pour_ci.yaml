@@ -1,21 +1,18 @@
 # @package _global_
-# A CI-sized leaderboard_pour: every detector at the two levels where the tilt pours (tilt90,
-# study), the expectation user, one carry policy, 2 trials each, 40 beads.
+# A CI-sized leaderboard_pour: that preset (inherited) at the two levels where the tilt pours
+# (tilt90, study), the expectation user, one carry policy, 2 trials of 40 beads each.
 #   ioda-bench +experiment=leaderboard_pour_ci hydra.sweep.dir=outputs/leaderboard_pour_ci
 defaults:
-  - override /task: pour
-  - override /condition: ioda
-  - override /metric: l1
-  - override /search: kdtree
+  - leaderboard_pour
+  - _self_
 
 episodes: 2
 task:
   n_beads: 40
 
 hydra:
-  mode: MULTIRUN
   sweeper:
     params:
-      detector: glob(*)
       task.level: tilt90,study
+      user: expectation
       task.policy_seed: 0

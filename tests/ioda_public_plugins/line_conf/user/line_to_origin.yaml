@@ -1,0 +1,2 @@
+_target_: ioda_public_plugins.line.ToOrigin
+gain: 5.0
