@@ -180,3 +180,16 @@ def test_the_report_reads_which_way_a_task_metric_is_better():
     assert pour.lower_is_better is True and pour.main == "pour_error"
     assert task_metrics("nav2d")[0].lower_is_better is False
     assert task_metrics("no_such_task") is None and "user" in held_fixed
+
+
+def test_the_report_says_what_the_columns_it_holds_mean_from_the_tasks_own_table():
+    """`Task.columns` is read by the report: the pour columns present (a pattern included),
+    none that the results lack."""
+    from ioda.report.report import column_glossary
+
+    frame = pd.DataFrame({"pour_error": [1.0], "bin_1_g": [2.0], "bin_2_g": [3.0]})
+    text = "\n".join(column_glossary("pour", frame))
+    assert "| `pour_error` | the paper's phi" in text and "| `bin_*_g` |" in text
+    assert "time_on_task" not in text
+    assert column_glossary("pour", pd.DataFrame({"nothing": [1]})) == []
+    assert column_glossary("no_such_task", frame) == []

@@ -131,7 +131,7 @@ def test_stratified_bootstrap_redraws_runs_within_each_task_only():
     assert again == stratified_bootstrap_ci([[0, 1, 2], [3, 5]], reps=300, seed=4)
     with pytest.raises(IODAError, match="NaN"):
         stratified_bootstrap_ci([[0, float("nan")]])
-    with pytest.raises(IODAError, match="reps must be a positive integer, got 0"):
+    with pytest.raises(IODAError, match="reps must be an integer >= 1, got 0"):
         stratified_bootstrap_ci([[0, 1]], reps=0)
 
 

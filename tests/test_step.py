@@ -271,8 +271,8 @@ def test_k_outside_or_not_an_integer_is_refused(small_parts, k):
     history, _, search, _ = small_parts
     det = ioda.create("detector", "knn").fit_with_search(history.states, search)
     det.k = k
-    with pytest.raises(ioda.IODAError, match=rf"^detector knn asks for k={re.escape(repr(k))} neighbours; "
-                                              r"the history has 300 states$"):
+    with pytest.raises(ioda.IODAError, match=r"^knn: k \(neighbours among the history's 300 states\) must be "
+                                              rf"an integer in \[1, 300\], got {re.escape(repr(k))} \("):
         ioda.IODA(det, search, history, detector_shares_search=True)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from ioda.core.base import Detector, Metric, Search, takes_check_input
 from ioda.core.errors import IODAError
 from ioda.core.history import History
-from ioda.core.validation import as_states, is_fitted
+from ioda.core.validation import as_states, check_int, is_fitted
 
 
 def check_history(history) -> History:
@@ -87,10 +87,8 @@ class IODA:
             if not type(detector).shares_search:
                 raise IODAError(f"detector {_label(detector)} does not declare shares_search, "
                                 "so it cannot score through the projection's search")
-            k = detector.k
-            if not isinstance(k, int | np.integer) or not 1 <= k <= len(history):
-                raise IODAError(f"detector {_label(detector)} asks for k={k!r} neighbours; the "
-                                f"history has {len(history)} states")
+            check_int(f"k (neighbours among the history's {len(history)} states)", detector.k,
+                      low=1, high=len(history), owner=detector)
         score = _probe("detector", detector, lambda: detector.score(probe), history.dim)
         if np.shape(score) != (1,):
             raise IODAError(f"the detector {_label(detector)} scored one state as shape "

@@ -125,7 +125,7 @@ class Task:
         columns: the result columns the task promises, with what each means: columns
             of [results][ioda.Task.results] (a name may be a pattern, ``bin_*_g``), or
             ``settings`` keys; [check_task][ioda.testing.parametrize.check_task] checks that
-            each is produced.
+            each is produced, and ``ioda-report`` prints what each means beside the results.
         default_user: the user a run gets unless the config names one (``user=...``);
             required, and ``conf_dir/user/<default_user>.yaml`` must exist.
         conf_dir: a folder holding ``task.yaml`` (the task's config node ``task``: its

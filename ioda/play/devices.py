@@ -30,6 +30,7 @@ import numpy as np
 import pygame
 
 from ioda.core.errors import IODAError
+from ioda.core.validation import check_int
 
 KEY_PAIRS: tuple[tuple[str, str], ...] = (
     ("left", "right"), ("down", "up"), ("a", "d"), ("s", "w"), ("j", "l"), ("k", "i"))
@@ -56,9 +57,7 @@ class Device:
 
     def bind(self, n_axes: int) -> None:
         """Drive ``n_axes`` axes from now on (called when the window opens a driven screen)."""
-        if isinstance(n_axes, bool) or not isinstance(n_axes, int) or n_axes < 1:
-            raise IODAError(f"a device drives a positive number of axes, got {n_axes!r}")
-        self.n_axes = n_axes
+        self.n_axes = check_int("n_axes", n_axes, low=1)
 
     def start(self, screen: str) -> None:
         """A new screen named ``screen`` starts: forget held inputs."""
@@ -248,9 +247,7 @@ def load_key_log(log: str | Path | Sequence[dict]) -> list[ScriptedKey]:
         entry = dict(entry)
         if ("down" in entry) == ("up" in entry):
             raise IODAError(f"key log entry {i} {entry} needs exactly one of 'down' or 'up' (a key name)")
-        frame = entry.get("frame")
-        if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
-            raise IODAError(f"key log entry {i} {entry}: frame must be an integer >= 0")
+        frame = check_int(f"key log entry {i} {entry}: frame", entry.get("frame"), low=0)
         at = float(entry.get("at", 0.0))
         if not 0 <= at < 1:
             raise IODAError(f"key log entry {i} {entry}: at must be in [0, 1)")

@@ -30,6 +30,7 @@ import numpy as np
 from ioda.core.episode import Episode, User
 from ioda.core.errors import IODAError
 from ioda.core.task import Trial
+from ioda.core.validation import check_int
 from ioda.play.views import View
 from ioda.play.window import ACCENT, DIM, Window
 
@@ -85,9 +86,7 @@ class Pacing:
         if not self.rate_hz > 0:
             raise IODAError(f"window.rate_hz={self.rate_hz!r} must be > 0 (steps per second)")
         for name in ("scene_every", "max_skip"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise IODAError(f"window.{name}={value!r} must be a positive integer")
+            check_int(f"window.{name}", getattr(self, name), low=1)
         if not 0 < self.video_scale <= 1:
             raise IODAError(f"window.video_scale={self.video_scale!r} must be in (0, 1]")
 

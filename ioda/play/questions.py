@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import pygame
 
 from ioda.core.errors import IODAError
+from ioda.core.validation import check_int
 from ioda.play.live import Quit
 from ioda.play.window import ACCENT, BACKGROUND, DIM, PANEL, TEXT, Window
 
@@ -46,8 +47,7 @@ class Question:
 def ask(window: Window, question: Question, scale: int, label: str, realtime: bool = True,
         progress: str = "") -> tuple[int, float]:
     """Show ``question`` until it is answered; the answer (1 .. ``scale``) and the seconds it took."""
-    if isinstance(scale, bool) or not isinstance(scale, int) or not 2 <= scale <= 10:
-        raise IODAError(f"a Likert scale has 2 to 10 points, got {scale!r}")
+    scale = check_int("the Likert scale's points", scale, low=2, high=10)
     window.start(label)
     choice: int | None = None
     t0 = time.perf_counter()

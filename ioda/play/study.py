@@ -38,6 +38,7 @@ from ioda.core.controller import CONDITIONS
 from ioda.core.errors import IODAError
 from ioda.core.history import History
 from ioda.core.results import STUDY_JSON, job_problem
+from ioda.core.validation import check_float, check_int, check_ints
 from ioda.play.live import Quit
 from ioda.play.questions import Question, ask
 from ioda.play.recording import episode_row, job_config, save_json, save_live_files, write_job
@@ -67,8 +68,7 @@ def latin_square(n: int) -> list[list[int]]:
         >>> latin_square(4)
         [[0, 1, 3, 2], [1, 2, 0, 3], [2, 3, 1, 0], [3, 0, 2, 1]]
     """
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise IODAError(f"a Latin square needs a positive number of conditions, got {n!r}")
+    n = check_int("n (the number of conditions)", n, low=1)
     first, low, high = [0], 1, n - 1
     while len(first) < n:
         first.append(low)
@@ -128,13 +128,9 @@ class Protocol:
             raise IODAError(f"study.conditions={conditions} must list distinct conditions from "
                             f"{', '.join(CONDITIONS)}")
         practice = dict(raw.get("practice") or {})
-        seconds = practice.get("seconds", 0)
-        if isinstance(seconds, bool) or not isinstance(seconds, int | float) or seconds < 0:
-            raise IODAError(f"study.practice.seconds={seconds!r} must be a number >= 0 (0: no practice)")
+        seconds = check_float("study.practice.seconds", practice.get("seconds", 0), low=0)
         familiar = dict(raw.get("familiarization") or {})
-        episodes = list(familiar.get("episodes") or [])
-        if any(isinstance(e, bool) or not isinstance(e, int) for e in episodes):
-            raise IODAError(f"study.familiarization.episodes={episodes} must be episode ids of D (integers)")
+        episodes = list(check_ints("study.familiarization.episodes", familiar.get("episodes") or []))
         history = familiar.get("history", "task")
         if history not in ("task", "seen"):
             raise IODAError(f"study.familiarization.history={history!r} is unknown; use 'task' (IODA "
@@ -153,7 +149,7 @@ class Protocol:
         orders(conditions, str(raw.get("order", "permutation")))  # checks the design
         return cls(name=str(raw["name"]), dir=Path(str(raw.get("dir") or f"studies/{raw['name']}")),
                    task=str(raw.get("task")), conditions=conditions,
-                   order=str(raw.get("order", "permutation")), practice_seconds=float(seconds),
+                   order=str(raw.get("order", "permutation")), practice_seconds=seconds,
                    practice_axes=str(practice.get("axes", "all")),
                    practice_task=dict(practice.get("task") or {}), familiarization=episodes,
                    history=history, scale=int(q.get("scale", 7)), questions=items, text=text)
@@ -170,10 +166,7 @@ class Protocol:
 
 def participant_index(value: Any) -> int:
     """The participant id as an integer >= 0 (it picks the condition order)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise IODAError(f"study mode needs participant=<integer >= 0> (it picks the condition order), "
-                        f"got participant={value!r}")
-    return value
+    return check_int("participant (it picks the condition order)", value, low=0)
 
 
 def join_study(protocol: Protocol, config: dict[str, Any]) -> Path:

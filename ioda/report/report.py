@@ -39,6 +39,21 @@ def task_metrics(task: str) -> tuple[TaskMetrics, list[str]] | None:
     return spec, [*cls.settings, "user"]
 
 
+def column_glossary(task: str, frame: pd.DataFrame) -> list[str]:
+    """Markdown lines: what each of the task's declared columns ([ioda.Task][]'s ``columns``)
+    means, for the columns the results hold (a ``*`` pattern such as ``bin_*_g`` matches)."""
+    import fnmatch
+
+    cls = registry("task").get(task)
+    held = [(name, text) for name, text in (getattr(cls, "columns", None) or {}).items()
+            if fnmatch.filter(frame.columns, name)]
+    if not held:
+        return []
+    return ["<details><summary>What the columns mean</summary>", "",
+            "| column | meaning |", "| --- | --- |",
+            *[f"| `{name}` | {text} |" for name, text in held], "", "</details>", ""]
+
+
 def label(row) -> str:
     """A combination's name; detector, metric and search only matter under ioda."""
     if row["condition"] != "ioda":
@@ -182,6 +197,7 @@ def write_report(frame: pd.DataFrame, out_dir: str | Path,
         for picture in (figures or {}).get(task, []):
             parts += [f"![{task}: {Path(picture).stem}]({Path(picture).name})", ""]
         parts += leaderboard_section(task_frame, task, spec.main, out)
+        parts += column_glossary(task, task_frame)
         for setting, group in _settings(task_frame, held_fixed):
             slug = _slug(f"{task}_{setting}")
             parts += [f"### {setting}", "", combination_table(group, spec), ""]

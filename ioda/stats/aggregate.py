@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from ioda.core.errors import IODAError
+from ioda.core.validation import check_int
 
 Statistic = Callable[[np.ndarray], float]
 
@@ -65,8 +66,7 @@ def check_bootstrap(reps: int, confidence: float) -> None:
     """Refuse a bootstrap size that is not a positive integer or a coverage outside (0, 1)."""
     if not 0 < confidence < 1:
         raise IODAError(f"confidence must be in (0, 1), got {confidence}")
-    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 1:
-        raise IODAError(f"reps must be a positive integer, got {reps!r}")
+    check_int("reps", reps, low=1)
 
 
 def stratified_redraws(tasks: Sequence[np.ndarray], reps: int,

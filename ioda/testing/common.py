@@ -7,6 +7,7 @@ from collections.abc import Callable, Iterable
 from typing import Any, ClassVar
 
 from ioda.core.base import Component
+from ioda.core.errors import IODAError
 
 Check = tuple[str, Callable[[], None]]
 """A named check: ``(name, check)``; ``check()`` raises `AssertionError` naming the broken rule."""
@@ -57,6 +58,15 @@ def expect_error(exc_types, fn: Callable[[], Any], rule: str) -> None:
     except Exception as exc:  # noqa: BLE001 - the wrong exception type is the failure
         raise AssertionError(f"{rule}: raised {type(exc).__name__}: {exc}") from exc
     raise AssertionError(f"{rule}: no error was raised")
+
+
+def expect_valid(check: Callable[..., Any], *args, **kwargs) -> Any:
+    """Run a [validation][ioda.core.validation] check such as `check_int`; its refusal is the
+    `AssertionError` of a broken rule (its `IODAError` message, unchanged)."""
+    try:
+        return check(*args, **kwargs)
+    except IODAError as exc:
+        raise AssertionError(str(exc)) from None
 
 
 def named(fn: Callable[..., None], *args: Any) -> Check:

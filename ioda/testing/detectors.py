@@ -23,7 +23,17 @@ from ioda.core.base import Detector
 from ioda.core.errors import IODAError, NotFittedError
 from ioda.core.plugins import create
 from ioda.core.synthetic import far_states, trajectories
-from ioda.testing.common import Check, PluginCase, case_of, check_clone, check_name, expect_error, named
+from ioda.core.validation import check_int
+from ioda.testing.common import (
+    Check,
+    PluginCase,
+    case_of,
+    check_clone,
+    check_name,
+    expect_error,
+    expect_valid,
+    named,
+)
 
 
 class DetectorCase(PluginCase):
@@ -186,9 +196,8 @@ def check_shared_search_scores_match(detector, **options) -> None:
     det = case.fresh()
     if det.fit_with_search(X, search) is not det:
         raise AssertionError("fit_with_search must return self")
-    k = det.k
-    if not isinstance(k, int | np.integer) or not 1 <= k < len(X):
-        raise AssertionError(f"a detector that shares a search needs an int k >= 1, got {k!r}")
+    k = expect_valid(check_int, "k (of a detector that shares a search)", det.k, low=1, high=len(X) - 1,
+                     owner=det)
     if not np.isfinite(det.threshold_):
         raise AssertionError(f"fit_with_search must set a finite threshold_, got {det.threshold_}")
     Q = np.concatenate([X[::50] + 0.01, case.far[:10]])

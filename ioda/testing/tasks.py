@@ -36,8 +36,9 @@ from ioda.core.episode import Episode, User
 from ioda.core.history import History
 from ioda.core.partition import Partition
 from ioda.core.task import Task, TaskSetup, Trial, contract_problems
+from ioda.core.validation import check_int
 from ioda.core.wrapper import PartitionedControl
-from ioda.testing.common import Check, case_of, named
+from ioda.testing.common import Check, case_of, expect_valid, named
 
 SCALAR_TYPES = (bool, int, float, str, np.bool_, np.integer, np.floating)
 
@@ -142,8 +143,7 @@ def check_setup(task, **options) -> None:
         raise AssertionError(f"setup must return an ioda.TaskSetup, got {type(setup).__name__}")
     if not isinstance(setup.history, History) or not isinstance(setup.partition, Partition):
         raise AssertionError("setup's history must be an ioda.History and its partition an ioda.Partition")
-    if isinstance(setup.max_steps, bool) or not isinstance(setup.max_steps, int) or setup.max_steps < 1:
-        raise AssertionError(f"setup's max_steps must be a positive int, got {setup.max_steps!r}")
+    expect_valid(check_int, "setup's max_steps", setup.max_steps, low=1)
     if setup.failure is not None and not callable(setup.failure):
         raise AssertionError("setup's failure must be an obs -> bool callable or None")
     if setup.expectation is not None and not callable(getattr(setup.expectation, "deviation", None)):
@@ -190,8 +190,8 @@ def check_trial(task, **options) -> None:
     if not isinstance(trial, Trial) or not isinstance(trial.user, User):
         raise AssertionError(f"trial must return an ioda.Trial whose user is an ioda.User, got {trial!r}")
     seed = trial.reset_seed
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
-        raise AssertionError(f"trial's reset_seed must be an int or None, got {seed!r}")
+    if seed is not None:
+        expect_valid(check_int, "trial's reset_seed (or None)", seed)
 
 
 def _same(a: Any, b: Any) -> bool:

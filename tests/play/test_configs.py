@@ -76,7 +76,7 @@ def test_the_paper_protocol_is_the_papers_procedure(compose_play):
 @pytest.mark.parametrize(("change", "message"), [
     ({"conditions": ["rl", "fast"]}, "distinct conditions from rl, stop, ioda"),
     ({"order": "random"}, "study.order='random' is unknown"),
-    ({"practice": {"seconds": -1}}, "practice.seconds=-1"),
+    ({"practice": {"seconds": -1}}, "practice.seconds must be a finite number >= 0, got -1"),
     ({"familiarization": {"episodes": [0], "history": "mine"}}, "history='mine' is unknown"),
     ({"questions": {"scale": 5, "items": [{"id": "a b", "text": "?"}]}}, "question id 'a b'"),
     ({"colour": "red"}, "unknown keys \\['colour'\\]"),

@@ -48,5 +48,5 @@ def test_a_click_on_a_box_chooses_it():
 def test_escape_quits_and_a_bad_scale_is_refused():
     with pytest.raises(Quit):
         answer([{"frame": 1, "down": "escape"}])
-    with pytest.raises(IODAError, match="2 to 10 points"):
+    with pytest.raises(IODAError, match=r"Likert scale.s points must be an integer in \[2, 10\], got 11"):
         answer([], scale=11)

@@ -111,7 +111,7 @@ def test_a_participant_of_another_protocol_cannot_join_the_folder(study):
     _, cfg, _ = study
     with pytest.raises(IODAError, match="another protocol"):
         run_participant(cfg(2, "plain", "study.conditions=[rl,stop]"))
-    with pytest.raises(IODAError, match="participant=<integer"):
+    with pytest.raises(IODAError, match="participant .* must be an integer >= 0, got 'alice'"):
         run_participant(cfg("alice", "plain"))
 
 

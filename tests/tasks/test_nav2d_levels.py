@@ -60,8 +60,8 @@ def test_the_goal_band_keeps_whole_rollouts_whose_goal_lies_within_it():
 
 
 @pytest.mark.parametrize(("band", "message"), [
-    (0, "task.history_goal_band=0 must be a positive number"),
-    (-1.0, "must be a positive number"),
+    (0, r"task.history_goal_band \(or null\) must be a finite number > 0, got 0"),
+    (-1.0, "must be a finite number > 0, got -1.0"),
     (1e-9, r"keeps no rollout of D: its goals' \|y\| runs from"),
 ])
 def test_a_bad_goal_band_is_an_error_naming_it(band, message):

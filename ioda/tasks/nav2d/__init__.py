@@ -16,6 +16,7 @@ import gymnasium
 
 from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
+from ioda.core.validation import check_int
 from ioda.tasks.nav2d.env import VARIANTS
 
 ENV_ID = "ioda/Nav2D-v0"
@@ -43,9 +44,7 @@ def history_path(variant: str, seed: int = 0) -> Path:
 def _check(variant: str, seed: int) -> None:
     if variant not in VARIANTS:
         raise IODAError(f"unknown nav2d variant {variant!r}; available: {', '.join(VARIANTS)}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise IODAError(f"a policy seed must be an integer >= 0, got {seed!r}; shipped: "
-                        f"{', '.join(map(str, POLICY_SEEDS))}")
+    check_int(f"a policy seed (shipped: {', '.join(map(str, POLICY_SEEDS))})", seed, low=0)
 
 
 @hookimpl

@@ -31,6 +31,7 @@ import numpy as np
 
 from ioda.core.errors import IODAError
 from ioda.core.history import History
+from ioda.core.validation import check_float
 
 
 @dataclass(frozen=True)
@@ -88,9 +89,7 @@ def within_goal_band(history: History, band: float) -> History:
     Raises:
         IODAError: when ``band`` is not positive or no rollout's goal lies within it.
     """
-    if isinstance(band, bool) or not isinstance(band, int | float) or not band > 0:
-        raise IODAError(f"task.history_goal_band={band!r} must be a positive number (plane "
-                        "units from the lane's middle along y) or null")
+    check_float("task.history_goal_band (or null)", band, low=0, low_open=True)
     _, first = np.unique(history.episode_ids, return_index=True)
     goal_y = history.states[first, 3]
     kept = history.episode_ids[first][np.abs(goal_y) <= band]

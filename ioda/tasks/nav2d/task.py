@@ -41,6 +41,7 @@ from ioda.core.inputs import load_history, require_file
 from ioda.core.partition import Partition
 from ioda.core.policy_files import load_sac_actor
 from ioda.core.task import Task, TaskSetup, Trial
+from ioda.core.validation import check_int
 from ioda.tasks.nav2d import VARIANTS, history_path, policy_path
 from ioda.tasks.nav2d.env import Nav2DEnv
 from ioda.tasks.nav2d.levels import Level, get_level, within_goal_band
@@ -95,11 +96,7 @@ def phase(states: np.ndarray) -> np.ndarray:
 
 def _int(cfg, key: str, minimum: int):
     value = cfg.get(key)
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise IODAError(f"task.{key}={value!r} must be an integer >= {minimum} or null")
-    return value
+    return None if value is None else check_int(f"task.{key} (or null)", value, low=minimum)
 
 
 def _positive(cfg, key: str) -> float:
@@ -166,9 +163,7 @@ class Nav2D(Task):
         if variant not in VARIANTS:
             raise IODAError(f"unknown nav2d variant {variant!r}; available: {', '.join(VARIANTS)}")
         level = get_level(cfg.level)
-        seed = _int(cfg, "policy_seed", 0)
-        if seed is None:
-            raise IODAError("task.policy_seed must be an integer >= 0")
+        seed = check_int("task.policy_seed", cfg.get("policy_seed"), low=0)
         env = Nav2DEnv(variant, max_steps=int(cfg.max_steps), plane=level.plane)
         rollouts = _int(cfg, "history_rollouts", 1)
         default = history_path(variant, seed)

@@ -16,6 +16,7 @@ import numpy as np
 
 from ioda.core.episode import User
 from ioda.core.errors import IODAError
+from ioda.core.validation import check_int
 from ioda.tasks.nav2d.env import Nav2DEnv
 
 
@@ -50,8 +51,7 @@ def sample_subgoals(rng: np.random.Generator, env: Nav2DEnv, n: int = 2,
     Raises:
         IODAError: if ``n`` subgoals do not fit along the workspace's height.
     """
-    if not isinstance(n, int | np.integer) or n < 0:
-        raise IODAError(f"n must be a non-negative integer, got {n!r}")
+    n = check_int("n", n, low=0)
     wx, wy = (float(v) for v in env.workspace_high)
     direction = rng.choice([-1.0, 1.0])
     start = np.array([rng.uniform(-0.5, 0.5) * wx, -direction * (wy - rng.uniform(0.1, 0.3))])
@@ -106,8 +106,7 @@ class XPositionUser(User):
             raise IODAError(f"gain must be positive, got {gain}")
         if noise < 0:
             raise IODAError(f"noise must be a non-negative std, got {noise}")
-        if not isinstance(lag_steps, int | np.integer) or lag_steps < 0:
-            raise IODAError(f"lag_steps must be a non-negative integer, got {lag_steps!r}")
+        lag_steps = check_int("lag_steps", lag_steps, low=0)
         if radius <= 0:
             raise IODAError(f"radius must be positive, got {radius}")
         self.gain, self.noise, self.radius = float(gain), float(noise), float(radius)

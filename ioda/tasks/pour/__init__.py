@@ -13,6 +13,7 @@ import gymnasium
 
 from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
+from ioda.core.validation import check_int
 from ioda.tasks.pour.model import BED_GOAL, BED_START, BIN_TARGET_G, BIN_X, PourLayout
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -36,7 +37,8 @@ def history_path(seed: int = 0) -> Path:
 
 
 def _check_seed(seed) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed not in POLICY_SEEDS:
+    seed = check_int("task.policy_seed", seed)
+    if seed not in POLICY_SEEDS:
         raise IODAError(f"task.policy_seed={seed!r} has no shipped policy; shipped seeds: "
                         f"{', '.join(map(str, POLICY_SEEDS))} (or give task.policy and "
                         "task.history files)")

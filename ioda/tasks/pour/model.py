@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ioda.core.errors import IODAError
+from ioda.core.validation import check_int
 
 BIN_X: tuple[float, ...] = (-0.4, -0.2, 0.0, 0.2, 0.4)
 """Bin centres along x (m)."""
@@ -130,8 +131,7 @@ class PourLayout:
         _check_positive("bead_mass", self.bead_mass)
         for name in ("cup_half_width", "cup_height", "cup_wall", "bin_height", "bin_wall"):
             _check_positive(name, getattr(self, name))
-        if not isinstance(self.n_beads, int | np.integer) or self.n_beads < 0:
-            raise IODAError(f"n_beads={self.n_beads!r} must be an integer >= 0")
+        check_int("n_beads", self.n_beads, low=0)
         if self.spacing < 2 * self.bead_radius:
             raise IODAError(
                 f"bead_spacing={self.spacing:g} m makes the beads overlap at the start: it must "

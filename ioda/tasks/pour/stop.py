@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from ioda.core.controller import EpisodePredicate
-from ioda.core.errors import IODAError
+from ioda.core.validation import check_int
 
 
 class SpillWatch(EpisodePredicate):
@@ -23,9 +21,7 @@ class SpillWatch(EpisodePredicate):
     """
 
     def __init__(self, env, hold_steps: int = 2):
-        if isinstance(hold_steps, bool) or not isinstance(hold_steps, int | np.integer) or hold_steps < 1:
-            raise IODAError(f"hold_steps must be a positive integer, got {hold_steps!r}")
-        self.env, self.hold_steps = env.unwrapped, int(hold_steps)
+        self.env, self.hold_steps = env.unwrapped, check_int("hold_steps", hold_steps, low=1)
         self.reset()
 
     def reset(self) -> None:

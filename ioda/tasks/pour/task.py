@@ -38,6 +38,7 @@ from ioda.core.inputs import load_history, require_file
 from ioda.core.partition import Partition
 from ioda.core.policy_files import load_sac_actor
 from ioda.core.task import Task, TaskSetup, Trial
+from ioda.core.validation import check_int
 from ioda.tasks.pour.model import BIN_TARGET_G, BIN_X
 
 log = logging.getLogger("ioda.bench")
@@ -175,9 +176,7 @@ class Pour(Task):
                                    f"python -m ioda.tasks.pour.train --seed {seed} --out "
                                    f"{default_policy}")
         policy = load_sac_actor(policy_file)  # never unpickles: the zip is untrusted
-        hold = cfg.get("stop_hold_steps", 2)
-        if isinstance(hold, bool) or not isinstance(hold, int) or hold < 1:
-            raise IODAError(f"task.stop_hold_steps={hold!r} must be a positive integer")
+        hold = check_int("task.stop_hold_steps", cfg.get("stop_hold_steps", 2), low=1)
         watched = _watched(default_history, history) if expectation_from == "watched" else history
         robot = policy
         if carry_mode == "watched":
@@ -197,11 +196,8 @@ class Pour(Task):
         """The study's env: the bed carry with ``task.n_beads`` beads over ``task.bin_x``."""
         from ioda.tasks.pour.env import CONTROL_DT, PourEnv
 
-        n_beads, max_steps = cfg.n_beads, cfg.max_steps
-        if isinstance(n_beads, bool) or not isinstance(n_beads, int) or n_beads < 0:
-            raise IODAError(f"task.n_beads={n_beads!r} must be an integer >= 0")
-        if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
-            raise IODAError(f"task.max_steps={max_steps!r} must be a positive integer")
+        n_beads = check_int("task.n_beads", cfg.n_beads, low=0)
+        max_steps = check_int("task.max_steps", cfg.max_steps, low=1)
         bin_x = BIN_X if cfg.get("bin_x") is None else tuple(float(x) for x in cfg.bin_x)
         settle = round(float(cfg.settle_s) / CONTROL_DT)
         try:

@@ -43,6 +43,7 @@ import numpy as np
 
 from ioda.core.episode import User
 from ioda.core.errors import IODAError
+from ioda.core.validation import check_int
 from ioda.tasks.pour.env import CONTROL_DT, MAX_ROLL_RATE
 from ioda.tasks.pour.model import BIN_TARGET_G, BIN_X
 
@@ -67,8 +68,7 @@ class PourUser(User):
             raise IODAError(f"tip must be +1 (mouth toward -y) or -1 (toward +y), got {tip!r}")
         if not noise >= 0:
             raise IODAError(f"noise must be a non-negative std, got {noise!r}")
-        if isinstance(lag_steps, bool) or not isinstance(lag_steps, int | np.integer) or lag_steps < 0:
-            raise IODAError(f"lag_steps must be a non-negative integer, got {lag_steps!r}")
+        lag_steps = check_int("lag_steps", lag_steps, low=0)
         if max_roll_deg is not None and not 0 < max_roll_deg <= 150:
             raise IODAError(f"max_roll_deg must be in (0, 150] deg or None, got {max_roll_deg!r}")
         self.noise, self.lag_steps, self.tip = float(noise), int(lag_steps), float(tip)
