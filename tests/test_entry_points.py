@@ -4,6 +4,7 @@ import sys
 import textwrap
 
 import pytest
+from fake_distribution import install_distribution
 
 import ioda
 from ioda.core import plugins
@@ -13,7 +14,7 @@ from ioda.core.synthetic import trajectories
 @pytest.fixture
 def installed_plugin(tmp_path, monkeypatch):
     """Lay out a minimal installed distribution (as pip would) on sys.path."""
-    (tmp_path / "ioda_zscore.py").write_text(textwrap.dedent('''
+    install_distribution(tmp_path, monkeypatch, "zscore", textwrap.dedent('''
         import numpy as np
         import ioda
 
@@ -29,13 +30,7 @@ def installed_plugin(tmp_path, monkeypatch):
         @ioda.hookimpl
         def register_detectors():
             return [ZScore]
-    '''))
-    info = tmp_path / "ioda_zscore-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ioda-zscore\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[ioda]\nzscore = ioda_zscore\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(plugins, "_pm", None)
+    '''), "zscore")
     yield
     sys.modules.pop("ioda_zscore", None)
 
@@ -52,13 +47,8 @@ def test_entry_point_plugin_is_selectable_like_a_builtin(installed_plugin):
 @pytest.fixture
 def broken_distribution(tmp_path, monkeypatch):
     """An installed distribution whose entry-point module fails to import."""
-    (tmp_path / "ioda_broken.py").write_text("import a_module_that_is_not_installed\n")
-    info = tmp_path / "ioda_broken-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ioda-broken\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[ioda]\nbroken = ioda_broken\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(plugins, "_pm", None)
+    install_distribution(tmp_path, monkeypatch, "broken", "import a_module_that_is_not_installed\n",
+                         "broken")
     yield
     sys.modules.pop("ioda_broken", None)
 

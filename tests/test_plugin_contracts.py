@@ -35,16 +35,19 @@ def test_ids_name_the_plugin_and_the_check():
     assert len(ids) == len(set(ids))
 
 
+class Constant(ioda.Detector):
+    """Scores every state 0: it flags nothing, however far from D."""
+
+    name = "constant"
+
+    def _fit(self, X):
+        self.fitted_ = True
+
+    def _score(self, X):
+        return X[:, 0] * 0.0
+
+
 def test_check_detector_names_the_failing_check():
-    class Constant(ioda.Detector):
-        name = "constant"
-
-        def _fit(self, X):
-            self.fitted_ = True
-
-        def _score(self, X):
-            return X[:, 0] * 0.0
-
     with pytest.raises(AssertionError, match="check_far_states_score_higher: states far from D"):
         ioda.testing.check_detector(Constant)
 
@@ -56,15 +59,7 @@ def test_only_a_declared_baseline_skips_the_far_state_checks():
     real = {cls.name for cls in ioda.registry("detector").values() if not cls.baseline}
     assert {"knn", "deep_svdd", "iforest"} <= real  # a real detector is checked on far states
 
-    class Constant(ioda.Detector):  # ignores the state but does not say so: still checked
-        name = "constant"
-
-        def _fit(self, X):
-            self.fitted_ = True
-
-        def _score(self, X):
-            return X[:, 0] * 0.0
-
+    # Constant ignores the state but does not say so (baseline is False): still checked
     names = {name for name, _ in ioda.testing.detector_checks(Constant)}
     assert "check_far_states_flagged" in names
 
@@ -80,15 +75,6 @@ def test_each_check_is_a_module_function_that_runs_on_its_own():
     detectors.check_far_states_flagged(ioda.get_plugin("detector", "knn"))
     metrics.check_triangle_inequality(ioda.get_plugin("metric", "l1"), dim=3)
     searches.check_matches_brute_force(ioda.get_plugin("search", "kdtree"), metrics=["l2"])
-
-    class Constant(ioda.Detector):
-        name = "constant"
-
-        def _fit(self, X):
-            self.fitted_ = True
-
-        def _score(self, X):
-            return X[:, 0] * 0.0
 
     with pytest.raises(AssertionError, match="only 0% of far states were flagged OOD"):
         detectors.check_far_states_flagged(Constant)

@@ -9,10 +9,11 @@ import json
 import os
 import subprocess
 import sys
-import textwrap
+from pathlib import Path
 
 import pandas as pd
 import pytest
+from fake_distribution import install_distribution
 from hydra.errors import ConfigCompositionException
 
 import ioda
@@ -22,94 +23,21 @@ from ioda.bench.configs import register_plugin_configs
 from ioda.core import plugins
 from ioda.report.cli import main as report_main
 
-TASK_MODULE = '''
-    """line: drive a point along a line to a goal; the user drives axis 0, a policy axis 1."""
-    from pathlib import Path
-
-    import gymnasium as gym
-    import numpy as np
-
-    import ioda
-
-
-    class LineEnv(gym.Env):
-        observation_space = gym.spaces.Box(-5.0, 5.0, shape=(2,), dtype=np.float64)
-        action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-
-        def reset(self, *, seed=None, options=None):
-            super().reset(seed=seed)
-            self.pos = self.np_random.uniform(-1.0, 1.0, size=2)
-            return self.pos.copy(), {}
-
-        def step(self, action):
-            self.pos = np.clip(self.pos + 0.1 * np.asarray(action, float), -5.0, 5.0)
-            done = bool(np.abs(self.pos).max() < 0.05)
-            return self.pos.copy(), -float(np.abs(self.pos).sum()), done, False, {}
-
-
-    class ToOrigin(ioda.User):
-        """Steer axis 0 toward 0 with a saturated P-controller."""
-
-        def __init__(self, gain=5.0):
-            self.gain = gain
-
-        def act(self, obs, info):
-            return np.clip([-self.gain * obs[0]], -1.0, 1.0)
-
-
-    def policy(obs):
-        return np.clip(-3.0 * np.asarray(obs), -1.0, 1.0)
-
-
-    class Line(ioda.Task):
-        name = "line"
-        main_metric = "final_distance"
-        lower_is_better = True
-        time_metric = "steps"
-        default_user = "line_to_origin"
-        conf_dir = Path(__file__).parent / "line_conf"
-        columns = {"final_distance": "L1 distance from the origin at the end"}
-
-        def setup(self, cfg):
-            rng = np.random.default_rng(0)
-            states = np.concatenate([np.linspace(p, 0, 20) for p in rng.uniform(-1, 1, (30, 2))])
-            ids = np.repeat(np.arange(30), 20)
-            nexts = np.roll(states, -1, axis=0)
-            history = ioda.History(states, ids, nexts)
-
-            def effect(w, s, u):
-                w[0] = s[0] + 0.1 * u[0]
-                return w
-
-            return ioda.TaskSetup(env=LineEnv(), policy=policy, history=history,
-                                  partition=ioda.Partition([0], 2), max_steps=int(cfg.max_steps),
-                                  failure=lambda obs: bool(np.abs(obs).max() > 1.0),
-                                  expectation=ioda.UserExpectation(history, effect))
-
-        def trial(self, setup, make_user, rng, *, seed, episode):
-            return ioda.Trial(user=make_user(), reset_seed=int(rng.integers(2**31)))
-
-        def results(self, setup, trial, episode):
-            return {"final_distance": float(np.abs(episode.observations[-1]).sum())}
-
-
-    @ioda.hookimpl
-    def register_tasks():
-        return [Line]
-'''
+LINE_MODULE = Path(__file__).parent / "ioda_public_plugins" / "line.py"
+HOOK = "\n\n@ioda.hookimpl\ndef register_tasks():\n    return [Line]\n"
 
 
 def install_line(site, monkeypatch, *, drop: str | None = None, task_yaml: str = "max_steps: 40\n"):
     """Lay out the ``ioda-line`` distribution in ``site`` and put it on sys.path, as pip would.
 
-    ``drop`` leaves out the line of ``TASK_MODULE`` that sets that class attribute.
+    The module is the line task of ``tests/ioda_public_plugins/line.py`` with its hook;
+    ``drop`` leaves out the line that sets that class attribute.
     """
     (site / "line_conf" / "user").mkdir(parents=True)
-    module = textwrap.dedent(TASK_MODULE)
+    module = LINE_MODULE.read_text() + HOOK
     if drop is not None:
         module = "\n".join(line for line in module.splitlines()
-                           if not line.strip().startswith(f"{drop} = "))
-    (site / "ioda_line.py").write_text(module)
+                           if not line.strip().startswith((f"{drop} = ", f"{drop}: ")))
     (site / "line_conf" / "task.yaml").write_text(task_yaml)
     (site / "line_conf" / "user" / "line_to_origin.yaml").write_text(
         "_target_: ioda_line.ToOrigin\ngain: 5.0\n")
@@ -117,12 +45,7 @@ def install_line(site, monkeypatch, *, drop: str | None = None, task_yaml: str =
     (site / "line_conf" / "study" / "line_pilot.yaml").write_text(
         "# @package _global_\ndefaults:\n  - override /task: line\n"
         "study:\n  name: line_pilot\n  task: line\n  conditions: [rl, ioda]\n")
-    info = site / "ioda_line-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ioda-line\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[ioda]\nline = ioda_line\n")
-    monkeypatch.syspath_prepend(str(site))
-    monkeypatch.setattr(plugins, "_pm", None)
+    install_distribution(site, monkeypatch, "line", module, "line")
     return site
 
 

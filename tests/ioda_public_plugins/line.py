@@ -66,9 +66,15 @@ class Line(ioda.Task):
         rng = np.random.default_rng(0)
         states = np.concatenate([np.linspace(p, 0, 20) for p in rng.uniform(-1, 1, (30, 2))])
         history = ioda.History(states, np.repeat(np.arange(30), 20), np.roll(states, -1, axis=0))
+
+        def effect(w, s, u):  # the user's x command moves x by 0.1 per unit
+            w[0] = s[0] + 0.1 * u[0]
+            return w
+
         return ioda.TaskSetup(env=LineEnv(), policy=policy, history=history,
                               partition=ioda.Partition([0], 2), max_steps=int(cfg.max_steps),
-                              failure=lambda obs: bool(np.abs(obs).max() > 1.0))
+                              failure=lambda obs: bool(np.abs(obs).max() > 1.0),
+                              expectation=ioda.UserExpectation(history, effect))
 
     def trial(self, setup, make_user, rng, *, seed, episode):
         return ioda.Trial(user=make_user(), reset_seed=int(rng.integers(2**31)))
