@@ -5,6 +5,8 @@ docs_dir: docs
 exclude_docs: |
   scripts/
 strict: true
+extra_css:
+  - stylesheets/extra.css   # no table or code block wider than the page (make check-site)
 
 theme:
   name: material
@@ -29,15 +31,21 @@ nav:
   - Install: install.md
   - Quickstart: quickstart.md
   - Concepts: concepts.md
+  - "Choosing a detector, metric and search": choosing.md
+  - Runtime monitors: monitors.md
   - Write a plugin: plugins.md
   - Add a task: tasks.md
   - Sweeps: sweeps.md
   - Benchmarks: benchmarks.md
   - Leaderboard: leaderboard.md
+  - "Task: lander": lander.md
   - "Leaderboard: pour": leaderboard_pour.md
+  - "Leaderboard: across tasks": leaderboard_tasks.md
   - Run a user study: study.md
   - Performance: performance.md
   - Safety and reliability: safety.md
+  - FAQ and troubleshooting: faq.md
+  - API overview: api.md
   - API reference:
       - ioda: reference/index.md
       - ioda.core: reference/core.md

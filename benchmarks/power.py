@@ -4,8 +4,8 @@ The detectors of known quality (``benchmarks/known_quality``: ``known<q>`` flags
 with the task's oracle label on ``q``% of states) differ by known amounts. From ONE
 large sweep that ran them (beside any others), this script draws many leaderboards of a
 candidate size, ranks each with the leaderboard's own statistic
-([ioda.report.leaderboard.rank][]: scores normalised per setting, settings weighed
-equally, a stratified-bootstrap 95% CI over policy seeds), and counts, for each pair of
+([ioda.report.leaderboard.rank][]: runs rescaled within each setting and policy seed,
+settings weighed equally, a stratified-bootstrap 95% CI over policy seeds), and counts, for each pair of
 known-quality detectors, how often the better one's CI lies wholly above the worse
 one's: the pair's *power* at that size. Beside it, a diagnostic: how often a *paired*
 CI of the pair's difference (policy seeds redrawn jointly for both, as both ran on the
@@ -51,14 +51,23 @@ Interval = tuple[float, float, float]
 Ranker = Callable[[pd.DataFrame], dict[str, Interval]]
 """A leaderboard statistic: a runs table (one row per job) -> per detector ``(point, low, high)``."""
 
-KNOWN = re.compile(r"^known(\d+)$")
+KNOWN = re.compile(r"^(known|regional)(\d+)$")
 REPLICATE = "policy_seed"
 
 
 def quality(detector: str) -> int | None:
-    """The known quality of a detector named ``known<q>`` (percent), else None."""
+    """The known quality of a detector named ``known<q>`` or ``regional<q>`` (percent), else None."""
     match = KNOWN.match(str(detector))
-    return int(match.group(1)) if match else None
+    return int(match.group(2)) if match else None
+
+
+def families(detector: str) -> set[str]:
+    """The known-quality families a detector belongs to: ``known<q>`` errs state by state,
+    ``regional<q>`` in regions; ``known100`` errs nowhere, so it heads both."""
+    match = KNOWN.match(str(detector))
+    if not match:
+        return set()
+    return {"known", "regional"} if int(match.group(2)) == 100 else {match.group(1)}
 
 
 def leaderboard_ranker(task: str = "nav2d", main: str = "score", reps: int = 1000,
@@ -165,42 +174,35 @@ class Grid:
 def paired_differences(runs: pd.DataFrame, pairs: Sequence[tuple[str, str, int]], keys: Sequence[str],
                        *, reps: int = 1000, seed: int = 0, main: str = "score",
                        confidence: float = 0.95) -> dict[tuple[str, str], Interval]:
-    """Each pair's difference in the leaderboard's score, with a *paired* bootstrap CI.
-
-    A diagnostic beside the leaderboard's own CIs, not its statistic: the difference is
-    that of the leaderboard's points (runs normalised within each setting by
-    [ioda.stats.normalise][], the mean over settings of each detector's mean), and the
-    CI redraws the policy seeds of each setting jointly for both detectors, as they ran
-    on the same policies, histories and layouts; the leaderboard redraws each
-    detector's runs on its own.
+    """Each pair's paired difference in the leaderboard's score, as the leaderboard's JSON
+    gives it ([ioda.report.leaderboard.document.paired][]): the difference of the two
+    scores on the policies both ran on, with a CI that redraws the policy seeds of each
+    setting jointly for both (they ran on the same policies, histories and layouts); the
+    leaderboard's own CIs redraw each detector's runs on its own.
     """
-    from ioda.stats import normalise, task_ranges
+    from ioda.report.leaderboard import rank
+    from ioda.report.leaderboard.document import paired
 
-    setting = runs[list(keys)].astype(str).agg(", ".join, axis=1)
-    wide = runs.assign(setting=setting).pivot_table(index=["setting", REPLICATE],
-                                                    columns="detector", values=main)
-    table = {d: {s: wide.loc[s, d].to_numpy(float) for s in wide.index.unique("setting")}
-             for d in wide.columns}
-    scaled = normalise(table, task_ranges(table))
-    rng = np.random.default_rng(seed)
-    alpha = 100 * (1 - confidence) / 2
+    del keys  # the leaderboard's own settings are used
+    ranking = rank(runs, str(runs["task"].iloc[0]), main, reps=reps, seed=seed)
+    found = {(p["better"], p["worse"]): (p["point"], p["low"], p["high"])
+             for p in paired(ranking, confidence) or []}
     out = {}
     for better, worse, _ in pairs:
-        shared = sorted(set(scaled[better]) & set(scaled[worse]))
-        diffs = [scaled[better][s] - scaled[worse][s] for s in shared]
-        draws = np.mean([d[rng.integers(len(d), size=(reps, len(d)))].mean(axis=1)
-                         for d in diffs], axis=0)
-        low, high = np.percentile(draws, [alpha, 100 - alpha])
-        out[(better, worse)] = (float(np.mean([d.mean() for d in diffs])), float(low),
-                                float(high))
+        if (better, worse) in found:
+            out[(better, worse)] = found[(better, worse)]
+        elif (worse, better) in found:  # ranked the other way round on this draw
+            point, low, high = found[(worse, better)]
+            out[(better, worse)] = (-point, -high, -low)
     return out
 
 
 def pairs_of(detectors: Sequence[str]) -> list[tuple[str, str, int]]:
-    """Every pair of known-quality detectors, better first, with their difference in points."""
+    """Every pair of known-quality detectors of one family, better first, with their
+    difference in points."""
     known = sorted(((quality(d), d) for d in detectors if quality(d) is not None), reverse=True)
     return [(a, b, qa - qb) for i, (qa, a) in enumerate(known) for qb, b in known[i + 1:]
-            if qa != qb]
+            if qa != qb and families(a) & families(b)]
 
 
 def power(grid: Grid, sizes: Sequence[tuple[int, int]], ranker: Ranker, *, draws: int = 100,
@@ -249,16 +251,21 @@ CRITERIA = {"separated": "the leaderboard's CIs do not overlap",
 
 def smallest_resolved(table: pd.DataFrame, threshold: float = 0.8,
                       difference: int = 10) -> pd.DataFrame:
-    """Per size and criterion: the least difference ``d`` every pair ``>= d`` apart resolves.
+    """Per family, size and criterion: the least difference ``d`` every pair ``>= d`` apart
+    resolves (a family: the pairs of ``known<q>``, or of ``regional<q>``; see [families][]).
 
     A pair is resolved when its power is at least ``threshold``. For each criterion of
     [CRITERIA][] in ``table``: ``<criterion>_smallest`` (NaN where even the largest
     difference is not resolved) and ``<criterion>_least_power``, the lowest power of the
     pairs ``difference`` apart.
     """
+    table = table.assign(family=[pair_family(a, b) for a, b in zip(table["better"],
+                                                                     table["worse"], strict=True)])
     rows = []
-    for (episodes, seeds), group in table.groupby(["episodes", "seeds"], sort=True):
-        row = {"episodes": episodes, "seeds": seeds, "episodes_per_detector": episodes * seeds}
+    for (family, episodes, seeds), group in table.groupby(["family", "episodes", "seeds"],
+                                                          sort=True):
+        row = {"family": family, "episodes": episodes, "seeds": seeds,
+               "episodes_per_detector": episodes * seeds}
         for column in (c for c in CRITERIA if c in group):
             worst = group.groupby("difference")[column].min().sort_index()
             resolved = np.nan
@@ -272,9 +279,16 @@ def smallest_resolved(table: pd.DataFrame, threshold: float = 0.8,
     return pd.DataFrame(rows)
 
 
+def pair_family(better: str, worse: str) -> str:
+    """The family two known-quality detectors share (``known`` or ``regional``)."""
+    shared = sorted(families(better) & families(worse))
+    return shared[0] if len(shared) == 1 else "known"
+
+
 def smallest_size(sizes: pd.DataFrame, difference: int = 10,
                   criterion: str = "separated") -> pd.Series | None:
-    """The size with the fewest episodes per detector and setting that resolves ``difference``."""
+    """The size with the fewest episodes per detector and setting that resolves ``difference``
+    (in the rows of ``sizes`` given: one family's)."""
     ok = sizes[sizes[f"{criterion}_smallest"] <= difference]
     if ok.empty:
         return None
@@ -298,21 +312,27 @@ def markdown(table: pd.DataFrame, sizes: pd.DataFrame, grid: Grid, threshold: fl
         f"size when it is separated in at least {threshold:.0%} of the draws: "
         + "; ".join(f"`{c}`: {CRITERIA[c]}" for c in criteria) + ".",
         "",
-        "| episodes per job | policy seeds | "
+        "Families: `known` (known<q>: each state wrong on its own draw) and `regional` "
+        "(regional<q>: whole cells of states wrong together); `known100` heads both.",
+        "",
+        "| family | episodes per job | policy seeds | "
         + " | ".join(f"smallest difference resolved, {c} (least power at {difference})"
                      for c in criteria) + " |",
-        "| --- | --- | " + " | ".join("---" for _ in criteria) + " |",
+        "| --- | --- | --- | " + " | ".join("---" for _ in criteria) + " |",
     ]
     for _, row in sizes.iterrows():
         cells = [f"{_points(row[f'{c}_smallest'])} ({row[f'{c}_least_power']:.2f})"
                  for c in criteria]
-        lines.append(f"| {int(row['episodes'])} | {int(row['seeds'])} | {' | '.join(cells)} |")
+        lines.append(f"| {row['family']} | {int(row['episodes'])} | {int(row['seeds'])} | "
+                     f"{' | '.join(cells)} |")
     lines.append("")
-    for c in criteria:
-        need = smallest_size(sizes, difference, c)
-        lines.append(f"Smallest size resolving {difference} points ({c}): "
-                     + (f"{int(need['episodes'])} episodes per job x {int(need['seeds'])} policy "
-                        "seeds." if need is not None else "none of the sizes tried."))
+    for family, rows in sizes.groupby("family", sort=True):
+        for c in criteria:
+            need = smallest_size(rows, difference, c)
+            lines.append(f"Smallest size resolving {difference} points, {family} ({c}): "
+                         + (f"{int(need['episodes'])} episodes per job x {int(need['seeds'])} "
+                            "policy seeds." if need is not None else "none of the sizes tried.")
+                         + "  ")
     lines.append("")
     shown = ["separated", "reversed", "paired_separated", "paired_reversed"]
     shown = [c for c in shown if c in table]
@@ -366,13 +386,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--main", default="score", help="the result column ranked")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="folder for power.csv, power_sizes.csv, power.md")
+    parser.add_argument("--table", default=None,
+                        help="a power.csv written before: summarise its draws again (e.g. with "
+                             "another --power) instead of drawing")
     args = parser.parse_args(argv)
     frame = read_results(args.results)
     grid = Grid.from_frame(frame, args.main)
-    ranker = leaderboard_ranker(grid.task, args.main, reps=args.reps, seed=args.seed)
-    sizes = [(e, s) for e in args.episodes for s in args.seeds]
-    table = power(grid, sizes, ranker, draws=args.draws, seed=args.seed, main=args.main,
-                  paired_reps=args.paired_reps or None)
+    if args.table is not None:  # summarise draws made before
+        table = pd.read_csv(args.table)
+    else:
+        ranker = leaderboard_ranker(grid.task, args.main, reps=args.reps, seed=args.seed)
+        sizes = [(e, s) for e in args.episodes for s in args.seeds]
+        table = power(grid, sizes, ranker, draws=args.draws, seed=args.seed, main=args.main,
+                      paired_reps=args.paired_reps or None)
     summary = smallest_resolved(table, args.threshold, args.difference)
     text = markdown(table, summary, grid, args.threshold, args.difference,
                     ", ".join(map(str, args.results)))

@@ -81,8 +81,12 @@ def test_resume_skips_a_complete_job(cfg_of, tmp_path):
     stamp = (tmp_path / "out" / "results.csv").stat().st_mtime_ns
     run(cfg_of("condition=rl", "resume=true", *FAST), tmp_path / "out")
     assert (tmp_path / "out" / "results.csv").stat().st_mtime_ns == stamp
-    run(cfg_of("condition=rl", "resume=true", "seed=1", *FAST), tmp_path / "out")
-    assert (tmp_path / "out" / "results.csv").stat().st_mtime_ns != stamp
+    from ioda.core.results import ConfigMismatch
+
+    # Issue 24: a complete job of another config is kept, not silently replaced.
+    with pytest.raises(ConfigMismatch, match=r"seed: 0 \(kept\) -> 1 \(this run\)"):
+        run(cfg_of("condition=rl", "resume=true", "seed=1", *FAST), tmp_path / "out")
+    assert (tmp_path / "out" / "results.csv").stat().st_mtime_ns == stamp
 
 
 def test_a_key_typo_fails_before_any_work(cfg_of):

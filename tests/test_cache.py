@@ -30,6 +30,7 @@ def test_the_cache_key_covers_kind_name_params_and_parents():
 
 def test_the_history_fingerprint_covers_states_shape_and_episodes():
     h = trajectories(200, 2, seed=0)
+    h = ioda.History(h.states, h.episode_ids)  # states and episodes only (next states: see reliability/)
     same = ioda.History(h.states.copy(), h.episode_ids.copy())
     moved = ioda.History(h.states + np.eye(1, 2) * 1e-12 * (np.arange(200) == 7)[:, None],
                          h.episode_ids)

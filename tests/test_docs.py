@@ -100,3 +100,26 @@ def test_docs_build_strict(tmp_path):
                             cwd=ROOT, capture_output=True, text=True, timeout=600,
                             env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+ACTIVATE = ("source .venv/bin/activate", "quickstart.md#activate-the-environment")
+
+
+@pytest.mark.parametrize("page", ["quickstart.md", "sweeps.md", "plugins.md", "study.md", "tasks.md"])
+def test_bare_commands_come_after_the_activation_note(page):
+    """`ioda-bench` and friends are found only with the venv active (or as .venv/bin/...)."""
+    text = (DOCS / page).read_text()
+    bare = re.search(r"^(ioda-bench|ioda-report|ioda-play)\b", text, re.MULTILINE)
+    if bare is None:
+        return
+    notes = [text.find(note) for note in ACTIVATE if note in text]
+    assert notes and min(notes) < bare.start(), (
+        f"docs/{page} runs `{bare.group(1)}` before saying how to activate .venv "
+        "(link quickstart.md#activate-the-environment, or write .venv/bin/...)")
+
+
+def test_install_says_how_to_install_ioda_into_a_separate_project():
+    text = (DOCS / "install.md").read_text()
+    for recipe in ("pip install path/to/ioda", "python -m build", "ioda-control @ git+",
+                   "torch==2.13.0", "source .venv/bin/activate"):
+        assert recipe in text, f"docs/install.md lacks {recipe!r}"

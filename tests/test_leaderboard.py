@@ -7,9 +7,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from ioda.core.errors import IODAError
 from ioda.report.cli import main as report_main
 from ioda.report.leaderboard import page, rank, read_document, render
 from ioda.report.leaderboard.cli import main as leaderboard_main
+from ioda.report.leaderboard.document import to_document
 from ioda.report.leaderboard.markdown import explain
 
 SETTINGS = ("far", "mid", "near", "sparse")
@@ -29,33 +31,50 @@ def runs_table(scores: dict[str, dict[str, list[float]]], **columns) -> pd.DataF
 
 
 def test_a_detector_worse_in_exactly_one_setting_and_equal_elsewhere_ranks_below():
-    """The IQM over runs ranked `spread` first: its one low run per setting and its whole
-    `sparse` level fall in the quarter it cuts. Setting by setting, `steady` is as good in
-    three (the same mean) and better in `sparse`."""
-    steady = {lv: [0.75] * 4 for lv in SETTINGS[:3]} | {"sparse": [0.6] * 4}
-    spread = {lv: [0.2, 0.9, 0.95, 0.95] for lv in SETTINGS[:3]} | {"sparse": [0.5] * 4}
-    ranking = rank(runs_table({"spread": spread, "steady": steady}), "nav2d", "score", reps=200)
+    """`worse` runs exactly as `best` does on every policy of three settings and is lower on
+    every policy of `sparse`, a quarter of all runs."""
+    same = {lv: [0.2, 0.9, 0.95, 0.95] for lv in SETTINGS[:3]}
+    best = same | {"sparse": [0.3] * 4}
+    worse = same | {"sparse": [0.2] * 4}
+    ranking = rank(runs_table({"worse": worse, "best": best}), "nav2d", "score", reps=200)
     first, second = ranking.entries
-    assert (first.detector, second.detector) == ("steady", "spread")
-    assert second.iqm[0] == pytest.approx(0.7625) and first.iqm[0] == pytest.approx(0.75)
+    assert (first.detector, second.detector) == ("best", "worse")
     # only `sparse` tells them apart: the other three are left out of the score
     assert ranking.left_out == ["return, far", "return, mid", "return, near"]
     assert first.score == (1.0, 1.0, 1.0) and second.score == (0.0, 0.0, 0.0)
 
 
-def test_the_score_is_the_mean_over_settings_of_the_normalised_runs():
-    """Hand-worked: far has means 0.25 (a), 0.75 (b), 0.5 (c), so a range of 0.5; sparse has
-    0.75, 0.5, 0.625, a range of 0.25 (numbers exact in binary, so the scores tie exactly)."""
+def test_the_score_is_the_mean_over_settings_of_the_runs_rescaled_on_each_policy():
+    """Hand-worked. far, policy 0: a 0.0, b 0.75, c 0.5, so a=0, b=1, c=2/3; policy 1: a 0.5,
+    b 0.75, c 0.5, so a=0, b=1, c=0. sparse has the same runs on both policies: a 0.75,
+    b 0.5, c 0.625, so a=1, b=0, c=0.5."""
     table = runs_table({"a": {"far": [0.0, 0.5], "sparse": [0.75, 0.75]},
                         "b": {"far": [0.75, 0.75], "sparse": [0.5, 0.5]},
                         "c": {"far": [0.5, 0.5], "sparse": [0.625, 0.625]}})
     ranking = rank(table, "nav2d", "score", reps=100)
-    # a: far 0 (its runs -0.5 and 0.5), sparse 1; b: 1 and 0; c: 0.5 and 0.5
-    assert {e.detector: e.score[0] for e in ranking.entries} == {"a": 0.5, "b": 0.5, "c": 0.5}
+    scores = {e.detector: e.score[0] for e in ranking.entries}
+    assert scores == pytest.approx({"a": 0.5, "b": 0.5, "c": (1 / 3 + 0.5) / 2})
+    assert ranking.entries[0].units["return, far"] in ({0: 0.0, 1: 0.0}, {0: 1.0, 1: 1.0})
     assert ranking.ranges == {"return, far": (0.25, 0.75), "return, sparse": (0.5, 0.75)}
-    # equal scores: the better raw mean goes first (b 0.625, c 0.5625, a 0.5)
-    assert [e.detector for e in ranking.entries] == ["b", "c", "a"]
-    assert [e.mean[0] for e in ranking.entries] == [0.625, 0.5625, 0.5]
+    # a and b tie: the better raw mean goes first (b 0.625, a 0.5), then c
+    assert [e.detector for e in ranking.entries] == ["b", "a", "c"]
+    assert [e.mean[0] for e in ranking.entries] == [0.625, 0.5, 0.5625]
+
+
+def test_rescaling_on_each_policy_cancels_what_a_policy_does_to_every_detector():
+    """Policies that differ by far more than the detectors do: each detector's raw runs
+    spread widely, but `good` is 0.05 above `fair` on every policy, and both lie between
+    `never` and `oracle`, so on each policy `good` rescales to 0.75 and `fair` to 0.5."""
+    base = np.array([0.1, 0.5, 0.3, 0.8, 0.6])
+    table = runs_table({"never": {"far": list(base)}, "fair": {"far": list(base + 0.1)},
+                        "good": {"far": list(base + 0.15)}, "oracle": {"far": list(base + 0.2)}})
+    ranking = rank(table, "nav2d", "score", reps=200)
+    score = {e.detector: e.score for e in ranking.entries}
+    assert score["good"] == pytest.approx((0.75, 0.75, 0.75))
+    assert score["fair"] == pytest.approx((0.5, 0.5, 0.5))
+    assert score["fair"][2] < score["good"][1]  # separated, although the raw runs overlap
+    raw = {e.detector: e.mean for e in ranking.entries}
+    assert raw["good"][0] - raw["good"][1] < raw["fair"][0] + raw["fair"][1]
 
 
 def test_a_lower_is_better_metric_makes_the_lowest_error_the_best():
@@ -153,7 +172,7 @@ def test_a_lower_is_better_page_says_so_and_ranks_the_lowest_first(leaderboard_f
     assert [e["detector"] for e in document["entries"]] == ["good", "middling", "bad"]
     means = [e["mean"]["mean"] for e in document["entries"]]
     assert means == sorted(means)
-    assert "(lower is better: the lowest mean is 1)" in (out / "leaderboard.md").read_text()
+    assert "(lower is better: the lowest is 1)" in (out / "leaderboard.md").read_text()
     assert "against" in explain(document["entries"][2], document)
 
 
@@ -265,17 +284,19 @@ def two_entries():
                              "high": 0.85}]}
 
 
-def test_the_ranking_table_of_two_entries(two_entries):
-    from ioda.report.leaderboard.markdown import ranking_table
+def test_the_ranking_table_and_the_detection_table_of_two_entries(two_entries):
+    from ioda.report.leaderboard.markdown import detection_table, ranking_table
 
     assert ranking_table(two_entries).splitlines() == [
-        "| rank | detector | runs | score [95% CI] | score IQM [95% CI] | score mean | success "
-        "| AUROC outside | TPR / FPR outside | flagged | ms / step |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-        "| 1 | `knn` | 4 | 0.80 [0.70, 0.90] | 0.80 [0.70, 0.90] | 0.80 ± 0.05 | 0.75 ± 0.10 "
-        "| 0.95 ± 0.01 | 0.90 / 0.05 | 0.12 | 0.123 |",
-        "| 2 | `never` | 4 | 0.60 [0.50, 0.70] | 0.60 [0.50, 0.70] | 0.60 ± 0.05 | 0.50 ± 0.20 "
-        "| n/a | n/a / n/a | n/a | 0.000 |"]
+        "| rank | detector | runs | score [95% CI] | score mean | success | flagged | ms / step |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| 1 | `knn` | 4 | 0.80 [0.70, 0.90] | 0.80 ± 0.05 | 0.75 ± 0.10 | 0.12 | 0.123 |",
+        "| 2 | `never` | 4 | 0.60 [0.50, 0.70] | 0.60 ± 0.05 | 0.50 ± 0.20 | n/a | 0.000 |"]
+    assert detection_table(two_entries).splitlines() == [
+        "| detector | AUROC outside | TPR / FPR outside | score IQM [95% CI] |",
+        "| --- | --- | --- | --- |",
+        "| `knn` | 0.95 ± 0.01 | 0.90 / 0.05 | 0.80 [0.70, 0.90] |",
+        "| `never` | n/a | n/a / n/a | 0.60 [0.50, 0.70] |"]
 
 
 def test_the_setting_table_and_the_improvement_table(two_entries):
@@ -333,10 +354,50 @@ def test_failed_jobs_and_other_conditions_make_no_entry():
 
 
 def test_a_detector_missing_a_setting_is_named_on_the_page():
-    from ioda.report.leaderboard.document import to_document
 
     table = runs_table({"a": {"far": [0.5, 0.6], "near": [0.9, 0.8]},
                         "b": {"far": [0.4, 0.5], "near": [0.7, 0.7]}, "c": {"far": [0.1, 0.2]}})
     document = to_document(rank(table, "nav2d", "score", reps=50), "nav2d", "score")
     assert [e["settings_counted"] for e in document["entries"]] == [2, 2, 1]
     assert "Not every detector ran in every setting: `c` 1 of 2;" in render(document)
+
+
+def test_the_json_holds_each_pairs_paired_difference_and_the_page_names_the_unseparated():
+    """`good` beats `fair` by 0.02 on every policy, where policies differ by far more: the
+    paired CI separates them although their own CIs overlap; `twin` runs as `good` does."""
+    base = [0.1, 0.5, 0.3, 0.8, 0.6]
+    table = runs_table({"never": {"far": [b - 0.3 for b in base]},
+                        "fair": {"far": [b + 0.18 for b in base]},
+                        "good": {"far": [b + 0.2 for b in base]},
+                        "twin": {"far": [b + 0.2 for b in base]}})
+    document = to_document(rank(table, "nav2d", "score", reps=200), "nav2d", "score")
+    pairs = {(p["better"], p["worse"]): p for p in document["paired"]}
+    good_fair = pairs.get(("good", "fair")) or pairs[("twin", "fair")]
+    assert good_fair["separated"] and good_fair["low"] > 0
+    twins = pairs.get(("good", "twin")) or pairs[("twin", "good")]
+    assert not twins["separated"] and twins["point"] == 0
+    assert document["rescaled_per_run"] is True
+    text = render(document)
+    assert "every pair not listed here is separated" in text
+    assert ("`good` - `twin`" in text) != ("`twin` - `good`" in text)
+
+
+def test_the_command_ranks_only_the_detectors_named(leaderboard_frame, tmp_path):
+    out, document = document_of(leaderboard_frame, tmp_path, "--detectors", "good", "bad")
+    assert [e["detector"] for e in document["entries"]] == ["good", "bad"]
+    with pytest.raises(IODAError, match=r"--detectors names \['nope'\], which the results do not"):
+        leaderboard_main([str(tmp_path / "results.csv"), "--out", str(out), "--detectors", "nope"])
+
+
+def test_a_wide_board_splits_its_setting_tables_and_lists_p_improvement_down_the_ranks():
+    from ioda.report.leaderboard.markdown import WIDEST
+
+    levels = [f"l{i}" for i in range(WIDEST + 2)]
+    names = [f"d{i}" for i in range(WIDEST + 1)]
+    table = runs_table({n: {lv: [0.9 - 0.1 * i + 0.01 * s for s in range(3)] for lv in levels}
+                        for i, n in enumerate(names)})
+    text = render(to_document(rank(table, "nav2d", "score", reps=50), "nav2d", "score"))
+    heads = [line for line in text.splitlines() if line.startswith("| detector | return, l")]
+    assert [h.count("|") - 2 for h in heads] == [WIDEST, 2]
+    assert "| `d0` | `d1` | 1.00 [1.00, 1.00] |" in text
+    assert "P(row better than column)" not in text

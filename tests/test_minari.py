@@ -151,3 +151,34 @@ def test_existing_dataset_is_not_overwritten():
 def test_import_ioda_does_not_import_minari():
     code = "import sys, ioda; assert 'minari' not in sys.modules, 'ioda imported minari'"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_metadata_without_spaces_is_refused_before_minari_runs_its_env_spec(datasets_root, tmp_path):
+    """Issue 24: Minari makes the spaces a dataset lacks with ``gym.make(env_spec)``, which
+    calls the spec's entry point; a crafted one ran ``os.mkdir`` during from_minari."""
+    import json
+
+    walk().to_minari("ioda/evil-v0")
+    marker = tmp_path / "ran"
+    metadata_path = datasets_root / "ioda" / "evil-v0" / "data" / "metadata.json"
+    metadata = json.loads(metadata_path.read_text())
+    del metadata["observation_space"]
+    spec = gym.envs.registration.EnvSpec("Evil-v0", entry_point="os:mkdir", kwargs={"path": str(marker)})
+    metadata["env_spec"] = spec.to_json()
+    metadata_path.write_text(json.dumps(metadata))
+    with pytest.raises(IODAError, match=r"observation_space in data/metadata.json; Minari would make"):
+        History.from_minari("ioda/evil-v0")
+    assert not marker.exists()
+
+
+def test_oversized_or_malformed_metadata_is_refused(datasets_root):
+    from ioda.core import minari_io
+
+    walk().to_minari("ioda/big-v0")
+    metadata_path = datasets_root / "ioda" / "big-v0" / "data" / "metadata.json"
+    metadata_path.write_text("[" * 200_000 + "]" * 200_000)
+    with pytest.raises(IODAError, match="is not JSON"):
+        History.from_minari("ioda/big-v0")
+    metadata_path.write_bytes(b" " * (minari_io.METADATA_LIMIT + 1))
+    with pytest.raises(IODAError, match="is over"):
+        History.from_minari("ioda/big-v0")

@@ -107,8 +107,10 @@ def test_the_paired_difference_sees_through_variation_shared_by_both_detectors()
     for level in ("mid", "far"):
         for s in range(5):
             for d, q in (("known100", 1.0), ("known90", 0.9), ("never", 0.0)):
-                rows.append({"level": level, "variant": "return", "detector": d,
-                             "policy_seed": s, "score": 5.0 * q + 3.0 * s + 0.01 * (s % 2)})
+                rows.append({"task": "nav2d", "condition": "ioda", "level": level,
+                             "variant": "return", "detector": d, "policy_seed": s,
+                             "job": f"{level}/{s}/{d}",
+                             "score": 5.0 * q + 3.0 * s + 0.01 * (s % 2)})
     runs = pd.DataFrame(rows)
     pairs = [("known100", "known90", 10)]
     diff = power.paired_differences(runs, pairs, ["variant", "level"], reps=200)
@@ -122,6 +124,10 @@ def test_pairs_are_the_known_quality_detectors_better_first():
     assert power.pairs_of(["never", "known80", "known100", "known90"]) == [
         ("known100", "known90", 10), ("known100", "known80", 20), ("known90", "known80", 10)]
     assert power.quality("known95") == 95 and power.quality("knn") is None
+    assert power.quality("regional90") == 90
+    assert power.pairs_of(["known100", "known90", "regional90", "regional80"]) == [
+        ("known100", "regional90", 10), ("known100", "known90", 10),
+        ("known100", "regional80", 20), ("regional90", "regional80", 10)]
 
 
 def test_power_grows_with_size_and_with_the_difference():
@@ -150,8 +156,10 @@ def test_smallest_resolved_needs_every_larger_difference_resolved():
         # size (5, 3): nothing
         (5, 3, 30, 0.5), (5, 3, 10, 0.1),
     ]
-    table = pd.DataFrame(rows, columns=["episodes", "seeds", "difference", "separated"])
+    table = pd.DataFrame(rows, columns=["episodes", "seeds", "difference", "separated"]).assign(
+        better="known100", worse="known90")
     sizes = power.smallest_resolved(table, threshold=0.8).set_index(["episodes", "seeds"])
+    assert set(sizes["family"]) == {"known"}
     assert sizes.loc[(10, 5), "separated_smallest"] == 30
     assert sizes.loc[(20, 5), "separated_smallest"] == 10
     assert np.isnan(sizes.loc[(5, 3), "separated_smallest"])
@@ -176,5 +184,5 @@ def test_script_ranks_with_the_leaderboard_and_writes_its_tables(tmp_path):
     sizes = pd.read_csv(out / "power_sizes.csv")
     assert sizes["separated_smallest"].tolist() == [10, 10]
     text = (out / "power.md").read_text()
-    assert ("Smallest size resolving 10 points (separated): 2 episodes per job x 3 policy "
+    assert ("Smallest size resolving 10 points, known (separated): 2 episodes per job x 3 policy "
             "seeds.") in text

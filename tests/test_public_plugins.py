@@ -70,6 +70,7 @@ def test_public_plugins_run_through_build_and_imagine(registered, history, detec
     assert step.provenance == {
         "detector": detector, "metric": metric, "search": search, "search_fallback": None,
         "detector_shares_search": detector == "knn", "cache_hits": [],
+        "calibration": {"method": "quantile"},
     }
 
 

@@ -50,6 +50,9 @@ def test_report_rebuilds_from_the_csv_alone(small_csv, capsys):
     assert "| ioda/deep_svdd/l1/kdtree | 4 |" in text and "| rl | 4 |" in text
     c = compare([1, 1, 1, 0], [1, 0, 0, 1])
     assert f"| {c.t:.3g} | {c.p:.3g} | {c.bf10:.3g} |" in text
+    # four episodes per combination: the report says that is too few for the test
+    assert "Too few units (fewer than 5 units in a group" in text
+    assert "ioda/deep_svdd/l1/kdtree against rl (n = 4 and 4)" in text
     assert "Pearson r = -1" in text  # deviation is exactly 0.1 * (2 - success)
     picture = small_csv.parent / "nav2d_variant_leave_penalty__level_near__user_auto_score.png"
     assert picture.stat().st_size > 0

@@ -405,3 +405,31 @@ def test_correlation_needs_three_pairs_and_spread_on_both_sides():
         assert math.isnan(r) and n == 2
         r, _, _ = correlation([0.0, 0.5, 1.0], [0.0, 2.0, 1.0])  # a spread of exactly 1
         assert r == pytest.approx(0.5)
+
+
+def test_the_iqm_bootstrap_drawn_at_once_is_the_iqm_of_each_sample():
+    from ioda.stats.aggregate import iqm_rows
+
+    rng = np.random.default_rng(3)
+    rows = rng.normal(size=(40, 13))
+    assert iqm_rows(rows) == pytest.approx([iqm(r) for r in rows])
+    tasks = [rng.normal(size=6), rng.normal(1.0, size=4)]
+    fast = stratified_bootstrap_ci(tasks, iqm, reps=4000, seed=0)
+    slow = stratified_bootstrap_ci(tasks, lambda v: iqm(v), reps=4000, seed=0)
+    assert fast[0] == slow[0]
+    assert fast[1:] == pytest.approx(slow[1:], abs=0.05)
+
+
+def test_the_paired_difference_cancels_what_the_runs_share():
+    from ioda.stats import paired_difference_ci
+
+    rng = np.random.default_rng(0)
+    policy = rng.normal(0, 1.0, size=(3, 8))           # what each run does to both
+    x, y = policy + 0.1 + rng.normal(0, 0.01, (3, 8)), policy + rng.normal(0, 0.01, (3, 8))
+    point, low, high = paired_difference_ci(x, y, reps=2000, seed=1)
+    assert point == pytest.approx(0.1, abs=0.01) and 0.08 < low < point < high < 0.12
+    unpaired_x, unpaired_y = stratified_bootstrap_ci(x, task_mean, pooled=False), \
+        stratified_bootstrap_ci(y, task_mean, pooled=False)
+    assert unpaired_x[1] < unpaired_y[2]                 # each on its own: they overlap
+    with pytest.raises(IODAError, match=r"same runs of the same tasks, got \[8, 8, 8\] and \[8, 8\]"):
+        paired_difference_ci(x, y[:2])

@@ -55,7 +55,7 @@ def test_provenance_records_what_runs(history):
     step = ioda.build(history, detector="iforest", metric="l2", search="faiss")
     assert step.provenance == {
         "detector": "iforest", "metric": "l2", "search": "faiss", "search_fallback": None,
-        "detector_shares_search": False, "cache_hits": [],
+        "detector_shares_search": False, "cache_hits": [], "calibration": {"method": "quantile"},
     }
 
 

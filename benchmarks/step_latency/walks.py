@@ -158,21 +158,30 @@ def run_walks(kind: str, n: int, d: int, args, bar) -> list[dict[str, Any]]:
 
 
 def walks_markdown(rows: list[dict[str, Any]]) -> str:
-    names = ["history", "\\|D\\|", "d", "search", "tracked", "flagged", "p50", "p90", "p99", "max",
-             "steps > 1 ms", "recall@1", "gap first / last", "reference p50", "speedup",
-             "batch /s", "notes"]
+    """The walks as two tables narrow enough for a page (the step's latency; its exactness
+    and speed against the reference), then each row's notes as a list."""
     from .report import fmt
 
-    lines = ["| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
-    for r in rows:
-        lines.append("| " + " | ".join([
-            r["history"], human(r["n"]), str(r["d"]), r["search"], "yes" if r["track"] else "no",
-            fmt(r["flagged"], 3), fmt(r["p50_us"]), fmt(r["p90_us"]), fmt(r["p99_us"]),
-            fmt(r["max_us"]), f"{r['over_1ms']}/{r['walks'] * r['steps']}", fmt(r["recall_at_1"], 3),
-            f"{fmt(r['gap_first'])} / {fmt(r['gap_last'])}", fmt(r["reference_p50_us"], 0),
-            fmt(r["speedup_p50"], 0) + "x", fmt(r["batch_per_s"], 0), r["notes"],
-        ]) + " |")
-    return "\n".join(lines) + "\n"
+    def table(names: list[str], cells) -> list[str]:
+        lines = ["| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
+        for r in rows:
+            key = [r["history"], human(r["n"]), str(r["d"]), r["search"],
+                   "yes" if r["track"] else "no"]
+            lines.append("| " + " | ".join(key + cells(r)) + " |")
+        return lines
+
+    key = ["history", "\\|D\\|", "d", "search", "tracked"]
+    latency = table(key + ["flagged", "p50", "p90", "p99", "max", "steps > 1 ms"], lambda r: [
+        fmt(r["flagged"], 3), fmt(r["p50_us"]), fmt(r["p90_us"]), fmt(r["p99_us"]),
+        fmt(r["max_us"]), f"{r['over_1ms']}/{r['walks'] * r['steps']}"])
+    quality = table(key + ["recall@1", "gap first / last", "reference p50", "speedup",
+                           "batch /s"], lambda r: [
+        fmt(r["recall_at_1"], 3), f"{fmt(r['gap_first'])} / {fmt(r['gap_last'])}",
+        fmt(r["reference_p50_us"], 0), fmt(r["speedup_p50"], 0) + "x",
+        fmt(r["batch_per_s"], 0)])
+    notes = [f"- {r['history']}, |D| = {human(r['n'])}, d = {r['d']}, {r['search']}"
+             f"{'' if r['track'] else ' (untracked)'}: {r['notes']}" for r in rows if r["notes"]]
+    return "\n".join(latency + [""] + quality + ([""] + notes if notes else [])) + "\n"
 
 
 

@@ -12,6 +12,7 @@ import logging
 import sys
 import traceback
 from collections.abc import Callable
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -23,11 +24,14 @@ from omegaconf import DictConfig
 from ioda.bench.configs import (
     BENCH_GROUPS,
     check_options,
+    misspelt_keys,
     register_help_resolver,
     register_plugin_configs,
 )
 from ioda.bench.help import app_help, wants_help
 from ioda.bench.run import Run, config_columns, format_summary, job_config
+from ioda.core.errors import IODAError
+from ioda.core.files import folder_lock
 from ioda.core.results import ERROR_JSON, read_complete, write_error
 
 log = logging.getLogger("ioda.bench")
@@ -45,6 +49,27 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
         log.info("resume: %s already holds complete results; skipped", out_dir)
         return done
     return Run(cfg).execute(out_dir)
+
+
+@contextmanager
+def guarded(cfg: DictConfig, out_dir: str | Path):
+    """Hold a job folder's lock while the block runs, after refusing what must not be written.
+
+    Taken by the process that launches a job (the sweep's, not the forked child), so a
+    refusal is raised out of the job, never recorded inside a folder another writer
+    holds: a job folder that is a symlink (a received sweep folder leading elsewhere),
+    one that another live process writes (`ioda.core.files.folder_lock`
+    names it), or, with ``resume=true``, one that holds a complete job of another config
+    ([read_complete][ioda.core.results.read_complete] names where they differ).
+    """
+    folder = Path(out_dir)
+    if folder.is_symlink():
+        raise IODAError(f"the job folder {str(folder)!r} is a symlink to {str(folder.resolve())!r}; "
+                        "refused: results are written only into real folders")
+    with folder_lock(folder):
+        if cfg.resume:
+            read_complete(folder, job_config(cfg))  # raises on a complete job of another config
+        yield
 
 
 def _job(cfg: DictConfig, out_dir: str, sweep: bool) -> None:
@@ -72,7 +97,7 @@ def _isolated_job(cfg: DictConfig, out_dir: str) -> None:
     """
     import signal
 
-    code = in_child(_job, cfg, out_dir, True)
+    code = in_child(_job, cfg, out_dir, True)  # the caller holds the folder's lock
     if code == 0 or (Path(out_dir) / ERROR_JSON).exists():
         return
     how = (f"signal {signal.Signals(-code).name}" if code < 0 else f"exit code {code}")
@@ -98,11 +123,12 @@ def in_child(target: Callable[..., Any], *args: Any) -> int:
     modules, only loaded earlier.
     """
     import multiprocessing
+    import os
 
     _import_all(PRELOAD)
     context = multiprocessing.get_context("fork")
     receive, send = context.Pipe(duplex=False)
-    child = context.Process(target=_report_imports, args=(send, target, *args))
+    child = context.Process(target=_report_imports, args=(send, os.getpid(), target, *args))
     child.start()
     send.close()  # the child holds the only writer: its end (or death) ends the read
     try:
@@ -116,14 +142,38 @@ def in_child(target: Callable[..., Any], *args: Any) -> int:
     return child.exitcode
 
 
-def _report_imports(send, target: Callable[..., Any], *args: Any) -> None:
-    """In the child: run ``target(*args)``, then send the parent the modules it imported."""
+def _report_imports(send, parent: int, target: Callable[..., Any], *args: Any) -> None:
+    """In the child: run ``target(*args)``, then send the parent the modules it imported.
+
+    The child first asks Linux to kill it when its parent dies (``PR_SET_PDEATHSIG``),
+    then checks that the parent is still there, so a SIGKILL of the sweep's process
+    leaves no job running on its own.
+    """
+    _die_with_parent(parent)
     before = set(sys.modules)
     try:
         target(*args)
     finally:
         send.send([name for name in list(sys.modules) if name not in before])
         send.close()
+
+
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent: int) -> None:
+    """Have this process killed when ``parent`` dies (Linux); exit now if it already has."""
+    import ctypes
+    import os
+    import signal
+
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            log.warning("prctl(PR_SET_PDEATHSIG) failed (errno %d): a job may outlive its sweep",
+                        ctypes.get_errno())
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
 
 
 def _import_all(names) -> None:
@@ -142,10 +192,11 @@ def _import_all(names) -> None:
 def _main(cfg: DictConfig) -> None:
     hydra_cfg = HydraConfig.get()
     out_dir = hydra_cfg.runtime.output_dir
-    if hydra_cfg.mode == RunMode.MULTIRUN:
-        _isolated_job(cfg, out_dir)
-    else:
-        _job(cfg, out_dir, sweep=False)
+    with guarded(cfg, out_dir):
+        if hydra_cfg.mode == RunMode.MULTIRUN:
+            _isolated_job(cfg, out_dir)
+        else:
+            _job(cfg, out_dir, sweep=False)
 
 
 def main() -> None:
@@ -158,6 +209,8 @@ def main() -> None:
     from ioda.bench.callbacks import SweepFailures
 
     SweepFailures.failed.clear()
+    for hint in misspelt_keys([a for a in sys.argv[1:] if not a.startswith("-")]):
+        print(f"ioda-bench: {hint}", file=sys.stderr)
     _main()
     if SweepFailures.failed:
         sys.exit(1)

@@ -16,6 +16,8 @@ one task lacks composes, and that task's jobs fail with an error naming the key
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import os
 import types
 import typing
 from collections.abc import Sequence
@@ -36,6 +38,10 @@ from ioda.core.task import COMMON_KEYS
 
 PLUGIN_GROUPS = ("detector", "metric", "search")
 USER_KEYS = ("name", "task")  # what a user node says about itself, not passed to its class
+MAX_EPISODES = 100_000
+"""The most episodes one job runs: a job keeps its rows in memory and writes them at the end."""
+TRUST_CONFIGS = "IODA_TRUST_CONFIGS"
+"""Set to ``1`` to let a user node name any ``_target_`` (only for configs you wrote or trust)."""
 
 
 def _plain(value: Any) -> Any:
@@ -69,11 +75,16 @@ def check_options(cfg: DictConfig) -> None:
     Raises:
         IODAError: naming the value, or the unknown keys and the task's keys.
     """
-    if cfg.episodes < 1:
-        raise IODAError(f"episodes={cfg.episodes} must be a positive integer")
+    if not 1 <= cfg.episodes <= MAX_EPISODES:
+        raise IODAError(f"episodes={cfg.episodes} must be a positive integer of at most "
+                        f"{MAX_EPISODES} (a job keeps its rows in memory until it writes them); "
+                        "split a longer run over seeds (-m 'seed=range(N)')")
     if cfg.seed < 0:
         raise IODAError(f"seed={cfg.seed} must be a non-negative integer")
     check_task_keys(cfg.task)
+    steps = cfg.task.get("max_steps")
+    if isinstance(steps, int) and not isinstance(steps, bool) and steps < 1:
+        raise IODAError(f"task.max_steps={steps} must be a positive integer (steps per episode)")
 
 
 def task_keys(task: type) -> list[str]:
@@ -91,7 +102,9 @@ def check_task_keys(node: DictConfig, task: type | None = None) -> None:
     known = task_keys(task if task is not None else get_plugin("task", name))
     unknown = [key for key in node if key not in known]
     if unknown:
-        raise IODAError(f"task {name!r} has no key(s) {', '.join(map(repr, unknown))}; its keys: "
+        near = [f"{key!r} (did you mean {', '.join(map(repr, close))}?)" if
+                (close := difflib.get_close_matches(key, known, n=2)) else repr(key) for key in unknown]
+        raise IODAError(f"task {name!r} has no key(s) {', '.join(near)}; its keys: "
                         f"{', '.join(k for k in known if k != 'name')} (keys every task takes: "
                         f"{', '.join(COMMON_KEYS)})")
 
@@ -196,6 +209,55 @@ def register_plugin_configs() -> None:
             cs.store(group="view", name=name, node=OmegaConf.load(conf / "view.yaml"))
 
 
+def misspelt_keys(overrides: Sequence[str]) -> list[str]:
+    """A hint for each override whose key the config lacks, naming the near key(s).
+
+    Hydra refuses ``episode=3`` or ``detector.quantil=0.5`` without saying what was
+    meant; this names it (``episodes``, ``quantile``), from the app's options, the
+    plugin chosen on the command line (or by default) and the task's keys. Overrides
+    that add (``+``) or delete (``~``) keys, Hydra's own and a preset's choices are not
+    judged.
+    """
+    choices = {**_default_choices(), **{k: v for k, v in (o.split("=", 1) for o in overrides
+                                                          if "=" in o) if "." not in k}}
+    preset = any(o.lstrip("+").startswith("experiment=") for o in overrides)
+    hints = []
+    for override in overrides:
+        key = override.split("=", 1)[0]
+        if "=" not in override or key[:1] in "+~" or key.startswith("hydra") or key in BENCH_GROUPS:
+            continue
+        group, _, sub = key.partition(".")
+        known = [*(f.name for f in dataclasses.fields(BenchOptions)), "hydra"]
+        if sub and not preset and group in (*PLUGIN_GROUPS, "task"):
+            key, known = sub, _node_keys(group, str(choices.get(group, "")))
+        elif sub:
+            continue
+        if known and key not in known:
+            near = difflib.get_close_matches(key, known, n=2)
+            hint = f"did you mean {' or '.join(map(repr, near))}?" if near else f"it takes {', '.join(known)}"
+            hints.append(f"{override.split('=', 1)[0]!r}: no such key; {hint}")
+    return hints
+
+
+def _default_choices() -> dict[str, str]:
+    """The config's default option of each group (``task: nav2d``, ``detector: deep_svdd``)."""
+    defaults = _yaml(Path(__file__).resolve().parents[1] / "conf" / "config.yaml").get("defaults", [])
+    return {k: str(v) for item in defaults if isinstance(item, dict) for k, v in item.items()}
+
+
+def _node_keys(group: str, choice: str) -> list[str]:
+    """The keys of the node ``group=choice`` (several choices, ``a,b``: none judged)."""
+    if "," in choice or "(" in choice:
+        return []
+    try:
+        cls = get_plugin(group, choice)
+    except Exception:  # noqa: BLE001 - an unknown choice is Hydra's error to give
+        return []
+    if group == "task":
+        return task_keys(cls)
+    return ["name", *cls.default_params()]
+
+
 BENCH_GROUPS = ("condition", "detector", "experiment", "metric", "search", "task", "user")
 """The config groups ``ioda-bench --help`` lists (``ioda-play`` adds its own)."""
 
@@ -238,7 +300,53 @@ def user_factory(cfg: DictConfig):
     if owner != cfg.task.name:
         raise IODAError(f"task {cfg.task.name!r} has no user {cfg.user.name!r} (that is a "
                         f"{owner} user); {cfg.task.name} users: {', '.join(task_users(cfg.task.name))}")
-    return user_partial(OmegaConf.to_container(cfg.user, resolve=True))
+    node = OmegaConf.to_container(cfg.user, resolve=True)
+    check_targets(node, "user")
+    return user_partial(node)
+
+
+def registered_targets() -> set[str]:
+    """Every ``_target_`` the registered tasks' own user nodes (``user/*.yaml``) name."""
+    targets: set[str] = set()
+    for task in registry("task").values():
+        for path in sorted((Path(task.conf_dir) / "user").glob("*.yaml")):
+            targets.update(target for _, target in _targets(_yaml(path), "user"))
+    return targets
+
+
+def _targets(node: Any, where: str):
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key == "_target_":
+                yield where, value
+            else:
+                yield from _targets(value, f"{where}.{key}")
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _targets(value, f"{where}[{i}]")
+
+
+def check_targets(node: Any, where: str) -> None:
+    """Refuse a ``_target_`` in ``node`` that no registered task's user node names.
+
+    Hydra imports and calls whatever a ``_target_`` names, so an override or a shared
+    preset such as ``user.noise={_target_:pandas.read_pickle,...}`` runs code. Only the
+    targets of the installed tasks' own user nodes are instantiated, unless the
+    environment sets ``IODA_TRUST_CONFIGS=1`` (a config cannot set it for itself).
+
+    Raises:
+        IODAError: naming the key, the target and how to allow it.
+    """
+    if os.environ.get(TRUST_CONFIGS) == "1":
+        return
+    allowed = registered_targets()
+    for key, target in _targets(node, where):
+        if target not in allowed:
+            raise IODAError(
+                f"{key}._target_={target!r} is not a user class of an installed task; refused, "
+                "since Hydra would import and call it (a config is code: see docs/safety.md). "
+                f"Register it in a task's user/*.yaml, or set {TRUST_CONFIGS}=1 in the "
+                "environment for configs you trust")
 
 
 def user_partial(node: dict[str, Any]):

@@ -13,7 +13,7 @@ a batch of one.
 
 | plugin | what ioda calls | declared |
 | --- | --- | --- |
-| detector | `fit(X)` (sets `threshold_`), `score(X)` | `shares_search`, `baseline` |
+| detector | `fit(X)` (sets `threshold_`), `score(X)` | `shares_search`, `baseline`, `stateful`, ... |
 | metric | `fit(X)`; `embed(X)` if `p` is set, else `pairwise(X, Y)` | `p`, `fits_history` |
 | search | `fit(states, metric)`, `query(X, k)`; `tracker()` if `tracks` | `supported_p`, `exact`, `tracks` |
 
@@ -25,18 +25,16 @@ users write estimators, or fill in the convenience template of the base class
 (`_fit`/`_score`, `_embed`, `_build`/`_query`), whose public methods validate the
 input and then call the template.
 
-**Validation stays out of the hot path** the way scikit-learn's
-`DecisionTreeRegressor.predict(X, check_input=False)` keeps it out: the template
-methods `Detector.score`, `Metric.embed` and `Search.query` take a keyword
-`check_input`; the step (and a search embedding its queries) validates a state once
-and passes `check_input=False` only where
-[`takes_check_input`][ioda.core.base.takes_check_input] says the method is the
-template's own. A plugin that overrides a public method is called with the plain
-signature.
+**Validation stays out of the hot path** as in scikit-learn's `predict(X,
+check_input=False)`: the templates `Detector.score`, `Metric.embed` and `Search.query`
+take `check_input`; the step validates a state once and passes `check_input=False` only
+where [`takes_check_input`][ioda.core.base.takes_check_input] says the method is the
+template's own. A plugin's own override is called with the plain signature.
 
 **Optional abilities are declared**, as class attributes the contract names, never
-discovered: `Detector.shares_search`, `Metric.fits_history`, `Search.tracks`,
-`Component.cacheable`.
+discovered: `Detector.shares_search`, `Detector.stateful`, `Metric.fits_history`,
+`Search.tracks`, `Component.cacheable`. Every detector's threshold may also be calibrated
+conformally ([Detector.calibrate][ioda.core.base.Detector.calibrate]), its own code unchanged.
 """
 
 from __future__ import annotations
@@ -57,16 +55,13 @@ class Component(BaseEstimator):
     """Shared by the plugin contracts: a `name`, scikit-learn parameters, declared traits.
 
     Attributes:
-        name: the unique name by which configs and
-            [`ioda.registry`][ioda.core.plugins.registry] select the plugin.
+        name: the unique name configs and [`ioda.registry`][ioda.core.plugins.registry] use.
         test_params: constructor arguments that make the conformance checks of
-            [`ioda.testing`][ioda.testing] fast (fewer epochs, say); declared by
-            the plugin so no test special-cases it.
+            [`ioda.testing`][ioda.testing] fast (fewer epochs, say).
         cosmetic_params: parameters that change how fitting looks (a progress bar), not
             what it produces; left out of the keys of [`ioda.core.cache`][ioda.core.cache].
-        cacheable: the plugin implements `save(path)` and a classmethod `load(path)`
-            (a search: `load(path, metric)`), so the artefact cache of
-            [`ioda.build`][ioda.core.build.build] can store it.
+        cacheable: the plugin implements `save(path)` and a classmethod `load(path)` (a
+            search: `load(path, metric)`), for [`ioda.build`][ioda.core.build.build]'s cache.
     """
 
     name: ClassVar[str]
@@ -88,16 +83,14 @@ class Component(BaseEstimator):
 class Metric(Component):
     """A distance between states.
 
-    Most metrics are an embedding followed by an Lp norm: set `p` and implement
-    `embed` (or the template's `_embed`), and every search can index the embedded
-    history. A metric with no embedding sets `p = None` and overrides `pairwise`; only
-    exact brute force can serve it.
+    Most metrics are an embedding followed by an Lp norm: set `p` and implement `embed`
+    (or `_embed`), and every search can index the embedded history. A metric with no
+    embedding sets `p = None` and overrides `pairwise`; only brute force serves it.
 
     Attributes:
         p: the norm of the embedding, or None for a metric with only `pairwise`.
-        fits_history: the metric implements `fit_history(history)`, which
-            [`ioda.build`][ioda.core.build.build] then calls instead of
-            `fit(history.states)`, so it can learn from episodes and actions.
+        fits_history: [`ioda.build`][ioda.core.build.build] calls `fit_history(history)`
+            instead of `fit(history.states)`, so it can learn from episodes and actions.
     """
 
     p: ClassVar[float | None] = None
@@ -171,9 +164,7 @@ class Search(Component):
             (None: any metric, through `metric.pairwise`).
         exact: whether `query` returns the true nearest neighbours.
         tracks: the search implements `tracker()`, a [`Tracker`][ioda.core.base.Tracker]
-            that answers queries made in control-loop order faster by keeping state
-            between them; the [`IODA`][ioda.core.step.IODA] step then uses one for
-            single states.
+            that the [`IODA`][ioda.core.step.IODA] step uses for single states.
     """
 
     supported_p: ClassVar[tuple[float, ...] | None] = (1, 2)
@@ -190,11 +181,9 @@ class Search(Component):
         states = as_states(states, name="history", min_rows=1)
         check_fitted(metric)
         if not self.serves(metric):
-            raise IODAError(
-                f"search {self.name!r} cannot serve metric {metric.name!r} (p={metric.p}); "
-                f"it supports embedding metrics with p in {list(self.supported_p)}. "
-                "Use search=brute for this metric."
-            )
+            raise IODAError(f"search {self.name!r} cannot serve metric {metric.name!r} (p={metric.p}); "
+                            f"it supports embedding metrics with p in {list(self.supported_p)}. "
+                            "Use search=brute for this metric.")
         self._attach(metric, len(states), states.shape[1])
         self._build(states)
         return self
@@ -242,11 +231,9 @@ class Search(Component):
 class Tracker:
     """Answers one fitted search's queries in control-loop order, keeping state between them.
 
-    Successive control states are close, so what one query found can speed up the
-    next (seed it, bound it). A tracker's answers are those of `search.query(X, k)`,
-    whatever it remembers; it only gets them faster. A search that declares
-    `tracks` returns one from `tracker()`; the [`IODA`][ioda.core.step.IODA] step
-    keeps one and calls `reset()` at the start of an episode.
+    Successive control states are close, so what one query found can speed up the next.
+    Its answers are those of `search.query(X, k)`, only faster. The
+    [`IODA`][ioda.core.step.IODA] step keeps one and calls `reset()` as an episode starts.
     """
 
     def reset(self) -> None:
@@ -273,19 +260,28 @@ class Detector(Component):
 
     Attributes:
         shares_search: the detector scores a state by its neighbours' distances, so it
-            can reuse the projection's search: it implements
-            `fit_with_search(X, search)`, `score_from_distances(distances)`, and has an
-            int `k`, the number of neighbours `score_from_distances` reads. The step
-            then queries once for both the score and the projection.
-        baseline: a reference point that ignores D or the state on purpose (the built-in
-            `never` and `always`, which bracket a leaderboard). The conformance checks
-            that states far from D score higher and are flagged
-            ([detector_checks][ioda.testing.detectors.detector_checks]) are not run for it; every other check
-            is. A real detector leaves it False.
+            can reuse the projection's search: it implements `fit_with_search(X, search)`,
+            `score_from_distances(distances)`, and has an int `k`, the neighbours read.
+            The step then queries once for both the score and the projection.
+        baseline: a reference point that ignores D or the state on purpose (`never`,
+            `always`); the conformance checks that far states score higher and are
+            flagged ([detector_checks][ioda.testing.detectors.detector_checks]) skip it,
+            and conformal calibration keeps its threshold. A real detector leaves it False.
+        fits_history: build calls `fit_history(history, policy)` instead of `fit`.
+        needs_policy: `fit_history` needs the policy (batch `obs -> action`), or raises.
+        stateful: a score depends on the episode's earlier states: `reset()` starts an
+            episode, `score_next(X)` scores its next states; `score(X)` each state alone.
+        time_thresholds_: None, or a threshold per bin of `time_bin_steps_` steps since
+            the episode started (conformal calibration with `bin_steps`).
     """
 
     shares_search: ClassVar[bool] = False
     baseline: ClassVar[bool] = False
+    fits_history: ClassVar[bool] = False
+    needs_policy: ClassVar[bool] = False
+    stateful: ClassVar[bool] = False
+    time_thresholds_: np.ndarray | None = None
+    time_bin_steps_: int = 1
 
     def __init__(self, quantile: float = 0.99):
         self.quantile = quantile
@@ -311,8 +307,7 @@ class Detector(Component):
     def _calibrate(self, X: np.ndarray) -> Detector:
         """Set `decision_scores_` and `threshold_` from the scores of the history."""
         scores = np.asarray(self._training_scores(X), dtype=np.float64)
-        # A NaN threshold flags nothing and an infinite one everything or nothing: refuse
-        # both, naming how many states of D the detector could not score.
+        # A NaN or infinite threshold flags nothing or everything: refuse both.
         check_fitted_finite("the scores of the history", scores, owner=self,
                             cause="the detector cannot score these states (too large for "
                             "its arithmetic?); rescale the states")
@@ -335,9 +330,8 @@ class Detector(Component):
 
         Args:
             X: states `(n, d)` or one state `(d,)`.
-            check_input: False skips validating `X` (and that the detector is fitted),
-                for a caller that validated it with
-                [`as_states`][ioda.core.validation.as_states].
+            check_input: False skips validating `X` (and that the detector is fitted), for
+                a caller that validated it with [`as_states`][ioda.core.validation.as_states].
         """
         if check_input:
             check_fitted(self, "threshold_")
@@ -345,16 +339,34 @@ class Detector(Component):
         return self._score(X)
 
     def decision_function(self, X) -> np.ndarray:
-        """`score(X)` under PyOD's name: higher is more abnormal.
-
-        (scikit-learn's outlier detectors use the opposite sign: higher is more normal.)
-        """
+        """`score(X)` under PyOD's name: higher is more abnormal (scikit-learn's: more normal)."""
         return self.score(X)
 
     def predict(self, X) -> np.ndarray:
         """`(n,)` bool: True where a state is out of distribution (`score > threshold_`, or
         a NaN score: a state the detector cannot score is not familiar)."""
         return ~(self.score(X) <= self.threshold_)
+
+    def fit_history(self, history, policy=None) -> Detector:
+        """Fit on a whole [`History`][ioda.core.history.History] and the policy; where `fits_history`."""
+        raise IODAError(f"detector {self.name!r} does not fit on a whole history "
+                        "(fits_history is False); call fit(history.states)")
+
+    def reset(self) -> None:
+        """Start an episode (a `stateful` detector forgets the last one's states)."""
+
+    def score_next(self, X) -> np.ndarray:
+        """Scores `(n,)` of the rows of `X` as the episode's next states (`score` unless `stateful`)."""
+        return self.score(X)
+
+    def calibrate(self, held_out, calibration) -> Detector:
+        """Set `threshold_` conformally on `held_out`, episodes of D the detector was not fitted on.
+
+        See [ioda.core.calibration][]; only public methods are called: any detector works.
+        """
+        from ioda.core.calibration import calibrate
+
+        return calibrate(self, held_out, calibration)
 
     def fit_with_search(self, X, search: Search) -> Detector:
         """Fit on `X` through an already fitted `search` over `X`; only where `shares_search`."""
@@ -373,10 +385,9 @@ def takes_check_input(method: Callable) -> bool:
     """Whether the bound `method` may be called with `check_input=False`.
 
     True only where it is the base class's own template method (`Detector.score`,
-    `Metric.embed`, `Search.query`), which ioda knows accepts the flag; a plugin's own
-    override is called with the plain signature. A caller that validated its input
-    with [`as_states`][ioda.core.validation.as_states] (the step, a search embedding
-    its queries) uses this to skip validating it again.
+    `Metric.embed`, `Search.query`); a plugin's own override is called with the plain
+    signature. A caller that validated its input with
+    [`as_states`][ioda.core.validation.as_states] uses this to skip validating it again.
 
     Example:
         >>> from ioda.plugins.metrics.lp import L1

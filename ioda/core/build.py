@@ -8,6 +8,7 @@ from typing import Any, Literal
 
 from ioda.core.base import Component
 from ioda.core.cache import ArtefactCache, artefact_key, fingerprint, key_params
+from ioda.core.calibration import Calibration, split_episodes
 from ioda.core.errors import IODAError
 from ioda.core.history import History
 from ioda.core.plugins import create, get_plugin
@@ -29,6 +30,8 @@ def build(
     on_incompatible: Literal["fallback", "error"] = "fallback",
     cache: ArtefactCache | None = None,
     track: bool = True,
+    calibration: Calibration | dict[str, Any] | None = None,
+    policy: Callable | None = None,
 ) -> IODA:
     """Fit a detector, a metric and a search, chosen by name, on `history`.
 
@@ -53,6 +56,18 @@ def build(
     `track` is passed to [`IODA`][ioda.core.step.IODA]: False opts out of the search's
     tracker (which only speeds up states given step after step).
 
+    `calibration` ([Calibration][ioda.core.calibration.Calibration], or a mapping of its
+    fields): by default the detector's own quantile of its scores on D, as always. With
+    `method="conformal"`, the detector (not the metric nor the search: IODA still
+    projects onto all of D) is fitted on D less a seeded draw of held-out episodes, and
+    its threshold calibrated on those ([Detector.calibrate][ioda.core.base.Detector.calibrate]);
+    a detector that shares the search is then fitted on its own index, and a `baseline`
+    keeps its threshold. `provenance["calibration"]` records what was done.
+
+    `policy`: the policy (`obs -> action` on a batch), handed to a detector that
+    declares `fits_history` or `needs_policy` (`fit_history(history, policy)`); one that
+    needs it and has none raises, naming it.
+
     Example:
         >>> import ioda, numpy as np
         >>> D = ioda.History(np.random.default_rng(0).normal(size=(200, 3)))
@@ -62,14 +77,16 @@ def build(
     if on_incompatible not in ("fallback", "error"):
         raise IODAError(f"on_incompatible must be 'fallback' or 'error', got {on_incompatible!r}")
     check_history(history)
+    calibration = Calibration.of(calibration)
     history_key = fingerprint(history) if cache is not None else ""
     hits: list[str] = []
 
     def fitted(kind: str, obj: Component, fit: Callable[[], Any], load: Callable[[Any], Any],
-               *parents: str) -> tuple[Any, str]:
+               *parents: str, on: History = history) -> tuple[Any, str]:
         if cache is None:
             return fit(), artefact_key(kind, obj.name, key_params(obj), *parents)
-        key = artefact_key(kind, obj.name, key_params(obj), history_key, *parents)
+        fit_key = history_key if on is history else fingerprint(on)
+        key = artefact_key(kind, obj.name, key_params(obj), fit_key, *parents)
         result, hit = cache.get_or_fit(kind, obj, key, fit, load)
         if hit:
             hits.append(kind)
@@ -90,12 +107,20 @@ def build(
     search_obj, _ = fitted("search", search_obj, lambda: search_obj.fit(history.states, metric_obj),
                            lambda p: type(search_obj).load(p, metric_obj), metric_key)
     detector_obj = create("detector", detector, **(detector_params or {}))
-    shares = type(detector_obj).shares_search
-    if shares:  # fitted through the search just built: nothing of its own to cache
+    traits = type(detector_obj)
+    fit_on, held_out = history, None
+    if calibration.conformal and not traits.baseline:
+        fit_on, held_out = split_episodes(history, calibration)
+    shares = traits.shares_search and held_out is None
+    if traits.fits_history or traits.needs_policy:  # the policy is not in the cache key
+        detector_obj = detector_obj.fit_history(fit_on, policy)
+    elif shares:  # fitted through the search just built: nothing of its own to cache
         detector_obj = detector_obj.fit_with_search(history.states, search_obj)
     else:
-        detector_obj, _ = fitted("detector", detector_obj, lambda: detector_obj.fit(history.states),
-                                 lambda p: type(detector_obj).load(p))
+        detector_obj, _ = fitted("detector", detector_obj, lambda: detector_obj.fit(fit_on.states),
+                                 lambda p: traits.load(p), on=fit_on)
+    if held_out is not None:
+        detector_obj.calibrate(held_out, calibration)
     return IODA(detector_obj, search_obj, history, metric=metric_obj,
                 detector_shares_search=shares, search_fallback=fallback, cache_hits=hits,
-                track=track)
+                track=track, calibration=calibration.record())

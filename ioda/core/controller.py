@@ -49,24 +49,33 @@ class Controller:
         condition: one of ``rl``, ``stop``, ``ioda``.
         ioda: the IODA step, required for ``ioda``.
         failure: ``obs -> bool`` task failure predicate, required for ``stop``.
+        monitor: under ``rl`` or ``stop``, an IODA step that only watches: its score and
+            flags are the info's ``score`` and ``ood``, and the policy still sees the real
+            state (how [ioda.core.lead_time][] measures a monitor on the unaltered policy).
     """
 
     def __init__(self, policy: Policy, partition: Partition, condition: str = "ioda",
-                 ioda: IODA | None = None, failure: Callable[[np.ndarray], bool] | None = None):
+                 ioda: IODA | None = None, failure: Callable[[np.ndarray], bool] | None = None,
+                 *, monitor: IODA | None = None):
         if condition not in CONDITIONS:
             raise IODAError(f"unknown condition {condition!r}; available: {', '.join(CONDITIONS)}")
         if condition == "ioda" and ioda is None:
             raise IODAError("condition 'ioda' needs an IODA step (ioda=...)")
         if condition == "stop" and failure is None:
             raise IODAError("condition 'stop' needs a failure predicate (failure=obs -> bool)")
+        if monitor is not None and condition == "ioda":
+            raise IODAError("a monitor only watches under 'rl' or 'stop'; under 'ioda' the "
+                            "step itself flags (ioda=...)")
         self.policy, self.partition, self.condition = policy, partition, condition
-        self.ioda, self.failure = ioda, failure
+        self.ioda, self.failure, self.monitor = ioda, failure, monitor
 
     def reset(self) -> None:
-        """Start an episode: forget the IODA step's last state (its search's tracker) and
-        reset the failure predicate when it keeps per-episode state."""
-        if self.ioda is not None:
-            self.ioda.reset()
+        """Start an episode: reset the IODA step and the monitor (their search's tracker, a
+        stateful detector's window, the time of time-varying thresholds) and the failure
+        predicate when it keeps per-episode state."""
+        for step in (self.ioda, self.monitor):
+            if step is not None:
+                step.reset()
         if isinstance(self.failure, EpisodePredicate):
             self.failure.reset()
 
@@ -98,8 +107,19 @@ class Controller:
                 info.update(ood=True, distance=float(extra["distance"][0]),
                             index=int(extra["index"][0]),
                             policy_obs=imagined[0].astype(dtype, copy=False))
+        elif self.monitor is not None:  # watch only: the policy keeps the real state
+            t0 = time.perf_counter()
+            _, ood, extra = self.monitor.imagine(obs)
+            info.update(ioda_seconds=time.perf_counter() - t0, score=float(extra["score"][0]),
+                        ood=bool(ood[0]))
         # Uncast: compose refuses a bool, string or non-finite output, naming the policy.
-        robot_action = np.asarray(self.policy(info["policy_obs"]))
+        output = self.policy(info["policy_obs"])
+        try:
+            robot_action = np.asarray(output)
+        except (ValueError, TypeError, RuntimeError) as exc:  # a ragged list; a tensor that requires grad
+            raise IODAError(f"the policy's output is not an action array ({type(output).__name__}: "
+                            f"{exc}); return {self.partition.action_dim} numbers, e.g. a numpy array "
+                            "(a torch tensor: .detach().numpy())") from exc
         if self.condition == "stop" and self.failure(obs):
             robot_action = np.zeros(robot_action.shape)
             info["stopped"] = True

@@ -43,9 +43,17 @@ BANDWIDTHS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
 FOLDS, CV_TEST, CV_TRAIN = 3, 200, 2000  # cross-validation: folds, and transitions sampled
 
 
-def _weights(phi: np.ndarray, points: np.ndarray, h: float) -> np.ndarray:
-    """Normalised Gaussian kernel weights ``(n, m)`` of queries ``phi`` on ``points``."""
-    sq = ((phi[:, None, :] - points[None, :, :]) ** 2).sum(-1) / (2 * h * h)
+def _squared_distances(phi: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Squared Euclidean distances ``(n, m)`` of queries ``phi`` to ``points``."""
+    return ((phi[:, None, :] - points[None, :, :]) ** 2).sum(-1)
+
+
+def _weights(phi: np.ndarray, points: np.ndarray, h: float,
+             squared: np.ndarray | None = None) -> np.ndarray:
+    """Normalised Gaussian kernel weights ``(n, m)`` of queries ``phi`` on ``points``
+    (``squared``: their squared distances, where already computed)."""
+    squared = _squared_distances(phi, points) if squared is None else squared
+    sq = squared / (2 * h * h)
     sq -= sq.min(axis=1, keepdims=True)  # far from D the kernel underflows; keep its shape
     w = np.exp(-sq)
     return w / w.sum(axis=1, keepdims=True)
@@ -122,8 +130,10 @@ class PhaseExpectation:
             # Samples of each side: enough to rank the grid, in bounded time and memory.
             test = rng.choice(test, size=min(len(test), CV_TEST), replace=False)
             train = rng.choice(train, size=min(len(train), CV_TRAIN), replace=False)
+            squared = _squared_distances(self._points[test], self._points[train])
             for j, h in enumerate(BANDWIDTHS):
-                pred = _weights(self._points[test], self._points[train], h) @ self._delta[train]
+                pred = (_weights(self._points[test], self._points[train], h, squared)
+                        @ self._delta[train])
                 errors[j] += np.abs(pred - self._delta[test]).sum()
         return float(BANDWIDTHS[int(np.argmin(errors))])
 

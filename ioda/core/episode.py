@@ -107,6 +107,24 @@ class Episode:
         }
 
 
+def _check_observation(obs, shape: tuple[int, ...] | None, step: int) -> tuple[int, ...]:
+    """Refuse an env observation that is not finite or changed shape; its shape.
+
+    Under ``ioda`` the step refuses a NaN state; under ``rl`` and ``stop`` nothing did, and
+    a NaN-tolerant policy recorded NaN trajectories. Checked here, for every condition.
+    """
+    arr = np.asarray(obs)
+    when = "at reset" if step == 0 else f"after step {step}"
+    if shape is not None and arr.shape != shape:
+        raise IODAError(f"the env's observation {when} has shape {arr.shape}, the reset's had "
+                        f"{shape}; an episode's observations must keep one shape")
+    if arr.dtype.kind in "fc" and not np.isfinite(arr).all():
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise IODAError(f"the env's observation {when} is not finite: entry {tuple(int(i) for i in bad)} "
+                        f"is {arr[tuple(bad)]} (NaN and inf are refused under every condition)")
+    return arr.shape
+
+
 def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: int | None = None,
                 options: dict[str, Any] | None = None,
                 expectation: UserExpectation | None = None,
@@ -129,8 +147,12 @@ def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: in
     if not isinstance(env, PartitionedControl):
         raise IODAError(f"run_episode needs the env wrapped in ioda.PartitionedControl, got "
                         f"{type(env).__name__}")
+    if not isinstance(user, User):
+        raise IODAError(f"run_episode needs a user that subclasses ioda.User (it gives reset and "
+                        f"observe; implement act(obs, info)), got {type(user).__name__}")
     check_int("max_steps", max_steps, low=1)
     obs, info = env.reset(seed=seed, options=options)
+    shape = _check_observation(obs, None, 0)
     user.reset()
     observations, infos = [np.asarray(obs).copy()], [info]
     users, actions, rewards, ood, score, stopped, index, distance, seconds, deviation = (
@@ -142,6 +164,7 @@ def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: in
         if "error" in info:  # the simulation failed: this step's numbers mean nothing
             end, error = "error", str(info["error"])
             break
+        _check_observation(next_obs, shape, len(users) + 1)
         step = info["ioda"]
         users.append(u)
         actions.append(env.last_action)

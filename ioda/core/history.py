@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ioda.core.errors import IODAError
-from ioda.core.files import atomic_write, read_npz
+from ioda.core.files import atomic_write, check_npy, read_npz
 from ioda.core.validation import as_states, check_int
 
 _FIELDS = ("states", "episode_ids", "next_states", "actions")
@@ -147,6 +147,7 @@ class History:
             raise IODAError(f"no history file at {str(path)!r}")
         try:
             if path.suffix == ".npy":
+                check_npy(path)  # before np.load allocates what the header declares
                 return cls(np.load(path, allow_pickle=False))
             return cls(np.loadtxt(path, delimiter=",", ndmin=2))
         except (ValueError, OSError, EOFError) as exc:

@@ -9,7 +9,9 @@ downloaded.
 
 from __future__ import annotations
 
+import json
 import shutil
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,9 +28,54 @@ def _minari():
     return minari
 
 
+METADATA_LIMIT = 16 * 2**20
+"""The largest ``data/metadata.json`` read (bytes): a dataset's metadata is a few KiB."""
+
+
+def check_metadata(data_path: str | Path) -> dict[str, Any]:
+    """Read a local dataset's ``metadata.json`` (bounded) and refuse one that would run code.
+
+    Minari's reader builds the spaces it lacks by calling ``gym.make(env_spec)``, which
+    imports and calls the spec's ``entry_point``: any function named in the file. A
+    dataset must therefore record both spaces itself; one that does not is refused here,
+    before Minari reads it.
+
+    Raises:
+        IODAError: the file is missing, too large, not a JSON mapping, or lacks
+            ``observation_space`` or ``action_space``.
+    """
+    path = Path(data_path) / "metadata.json"
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(METADATA_LIMIT + 1)
+    except OSError as exc:
+        raise IODAError(f"cannot read the Minari metadata {str(path)!r}: {exc}") from exc
+    if len(raw) > METADATA_LIMIT:
+        raise IODAError(f"the Minari metadata {str(path)!r} is over {METADATA_LIMIT} bytes; refused")
+    try:
+        metadata = json.loads(raw)
+    except (ValueError, RecursionError) as exc:
+        raise IODAError(f"the Minari metadata {str(path)!r} is not JSON: {exc}") from exc
+    if not isinstance(metadata, dict):
+        raise IODAError(f"the Minari metadata {str(path)!r} must be a JSON object, got "
+                        f"{type(metadata).__name__}")
+    missing = [k for k in ("observation_space", "action_space") if not isinstance(metadata.get(k), str)]
+    if missing:
+        raise IODAError(
+            f"the Minari dataset at {str(path.parent.parent)!r} does not record its "
+            f"{' and '.join(missing)} in data/metadata.json; Minari would make its environment "
+            f"from env_spec ({str(metadata.get('env_spec'))[:120]!r}) to get them, which imports "
+            "and runs the spec's entry point. Refused: record both spaces in the dataset "
+            "(to_minari always does), or load it with minari yourself if you trust its source")
+    return metadata
+
+
 def _local_dataset(minari, dataset_id: str):
     from minari.storage.datasets_root_dir import get_dataset_path
 
+    data_path = get_dataset_path(dataset_id) / "data"
+    if data_path.is_dir():
+        check_metadata(data_path)  # before Minari reads it: no gym.make of its env_spec
     try:
         return minari.load_dataset(dataset_id, download=False)
     except FileNotFoundError as exc:
@@ -72,8 +119,10 @@ def from_minari(dataset, observation_key: str | None = None, *, cls: type[Histor
         each row's Minari episode id.
 
     Raises:
-        IODAError: the id is not local, the observations are not a flat Box (or a Dict
-            without ``observation_key``), or the dataset has no steps.
+        IODAError: the id is not local, its metadata lacks a space (Minari would run the
+            env spec's code to make it: [check_metadata][ioda.core.minari_io.check_metadata]),
+            the observations are not a flat Box (or a Dict without ``observation_key``),
+            or the dataset has no steps.
     """
     minari = _minari()
     if isinstance(dataset, str):

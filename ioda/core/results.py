@@ -13,6 +13,7 @@ import hashlib
 import io
 import json
 import logging
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -20,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ioda.core.errors import IODAError
-from ioda.core.files import atomic_write, read_npz
+from ioda.core.files import atomic_path, atomic_write, check_npz, read_json, read_npz
 
 if TYPE_CHECKING:  # pandas is imported when a job is read, not with the core
     import pandas as pd
@@ -58,7 +59,7 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
                for v in values if v is not None):
             numbers = np.array([np.nan if v is None else float(v) for v in values])
             finite = numbers[~np.isnan(numbers)]
-            summary[key] = float(finite.mean()) if len(finite) else None  # JSON has no NaN
+            summary[key] = _mean(finite) if len(finite) else None  # JSON has no NaN
         elif len({str(v) for v in values}) == 1:
             summary[key] = values[0]
     if "error" in rows[0]:
@@ -66,64 +67,132 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return summary
 
 
+def _mean(values: np.ndarray) -> float:
+    """The mean; where the plain sum overflows finite values (two of 9e307), computed on
+    the values scaled by a power of two, which changes no digit of the result."""
+    mean = float(values.mean())
+    if not np.isfinite(mean) and np.isfinite(values).all():
+        exponent = int(np.frexp(np.abs(values).max())[1])
+        mean = float(np.ldexp(np.ldexp(values, -exponent).mean(), exponent))
+    return mean
+
+
+def _table(scalars, columns: list[str]) -> bytes:
+    """``results.csv``'s bytes; a row with a carriage return in a text value is quoted whole
+    (the csv module quotes only the line terminator's characters, here ``\n``)."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n")
+    quoted = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n", quoting=csv.QUOTE_ALL)
+    writer.writeheader()
+    for row in scalars:
+        carriage = any(isinstance(v, str) and "\r" in v for v in row.values())
+        (quoted if carriage else writer).writerow(row)
+    return buffer.getvalue().encode()
+
+
 def write_results(out_dir: str | Path, rows: list[dict[str, Any]], config: dict) -> dict[str, Any]:
     """Write ``results.csv``, ``trajectories.npz`` and, last, ``summary.json`` into ``out_dir``.
 
-    ``summary.json`` is written last, so its presence marks a run that finished; it
-    records the size and SHA-256 of the other two files, so that
-    [read_complete][ioda.core.results.read_complete] can tell them whole. An
-    ``error.json`` left by an earlier failed attempt is removed.
+    The job is replaced as a set: all three files are written in full beside the old
+    ones first (a full disk fails here, and the old job stays whole), then moved into
+    place, ``summary.json`` last, so its presence marks a run that finished. It records
+    the size and SHA-256 of the bytes this call wrote, so that
+    [read_complete][ioda.core.results.read_complete] can tell the files whole (another
+    writer's files are not taken for them). An ``error.json`` left by an earlier failed
+    attempt is removed.
     """
     out = Path(out_dir)
     scalars, arrays = zip(*(split_row(r) for r in rows), strict=True) if rows else ((), ())
     columns = list(dict.fromkeys(k for r in scalars for k in r))
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(scalars)
-    atomic_write(out / RESULTS_CSV, lambda f: f.write(buffer.getvalue().encode()))
+    table = _table(scalars, columns)
     flat = {f"{key}_{i}": value for i, a in enumerate(arrays) for key, value in a.items()}
-    atomic_write(out / ARRAYS_NPZ, lambda f: np.savez_compressed(f, **flat))
+    packed = io.BytesIO()
+    np.savez_compressed(packed, **flat)
     summary = summarize(list(scalars))
-    files = {name: _digest(out / name) for name in (RESULTS_CSV, ARRAYS_NPZ)}
+    files = {RESULTS_CSV: _digest(table), ARRAYS_NPZ: _digest(packed.getvalue())}
     document = {"summary": summary, "config": config, "files": files}
-    text = json.dumps(document, indent=2, default=float, allow_nan=False)
-    atomic_write(out / SUMMARY_JSON, lambda f: f.write(text.encode()))
+    text = json.dumps(document, indent=2, default=float, allow_nan=False).encode()
+    # Entered summary first, so that leaving the block moves it into place last.
+    with atomic_path(out / SUMMARY_JSON) as summary_tmp, atomic_path(out / ARRAYS_NPZ) as npz_tmp, \
+            atomic_path(out / RESULTS_CSV) as csv_tmp:
+        for tmp, data in ((csv_tmp, table), (npz_tmp, packed.getvalue()), (summary_tmp, text)):
+            with open(tmp, "wb") as f:
+                f.write(data)
     (out / ERROR_JSON).unlink(missing_ok=True)  # an earlier failure of this job is resolved
     return summary
 
 
-def _digest(path: Path) -> dict[str, Any]:
-    data = path.read_bytes()
+def _digest(data: bytes) -> dict[str, Any]:
     return {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def _file_digest(path: Path) -> dict[str, Any]:
+    digest, size = hashlib.sha256(), 0
+    with open(path, "rb") as f:
+        while chunk := f.read(2**20):
+            digest.update(chunk)
+            size += len(chunk)
+    return {"bytes": size, "sha256": digest.hexdigest()}
+
+
+def read_summary(out_dir: str | Path) -> dict[str, Any]:
+    """``summary.json`` of a job folder, bounded and checked for the keys a reader uses.
+
+    Raises:
+        FileNotFoundError: there is none.
+        ValueError: it is too large, too deep, holds a number out of range, or lacks
+            ``summary.trials`` (a non-negative integer) or ``files``.
+    """
+    document = read_json(Path(out_dir) / SUMMARY_JSON)
+    summary = document.get("summary") if isinstance(document, dict) else None
+    trials = summary.get("trials") if isinstance(summary, dict) else None
+    if not isinstance(trials, int) or isinstance(trials, bool) or trials < 0:
+        raise ValueError(f"summary.trials must be a non-negative integer, got {str(trials)[:40]}")
+    if not isinstance(document.get("files"), dict):
+        raise ValueError("it lacks the files it recorded")
+    return document
 
 
 def job_problem(out_dir: str | Path) -> str | None:
     """Why the job in ``out_dir`` is not complete and whole, or None when it is.
 
-    Complete means: ``summary.json`` parses, and ``results.csv`` and ``trajectories.npz``
-    have the size and SHA-256 it recorded, with one row per trial it counted.
+    Complete means: ``summary.json`` parses (bounded: at most 64 MiB, finite numbers, a
+    non-negative integer ``trials``), ``results.csv`` and ``trajectories.npz`` have the
+    size and SHA-256 it recorded, the CSV holds one row per trial it counted, and the
+    arrays' headers declare no more than their members hold (a received folder may carry
+    digests that match a crafted file).
     """
     out = Path(out_dir)
     try:
-        document = json.loads((out / SUMMARY_JSON).read_text())
-        files, trials = document["files"], int(document["summary"]["trials"])
+        document = read_summary(out)
     except FileNotFoundError:
         return f"no {SUMMARY_JSON}"
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError) as exc:
         return f"{SUMMARY_JSON} is unreadable ({type(exc).__name__}: {exc})"
+    files, trials = document["files"], document["summary"]["trials"]
     for name in (RESULTS_CSV, ARRAYS_NPZ):
         try:
-            found = _digest(out / name)
+            found = _file_digest(out / name)
         except OSError as exc:
             return f"{name} is missing or unreadable ({exc})"
         if found != files.get(name):
             return f"{name} is not the file {SUMMARY_JSON} recorded (truncated or changed)"
-    with open(out / RESULTS_CSV, newline="") as f:
-        rows = sum(1 for _ in csv.reader(f)) - 1
+    try:
+        with open(out / RESULTS_CSV, newline="") as f:
+            rows = sum(1 for _ in csv.reader(f)) - 1
+    except (csv.Error, UnicodeDecodeError) as exc:
+        return f"{RESULTS_CSV} is not a CSV ioda writes ({exc})"
     if rows != trials:
         return f"{RESULTS_CSV} holds {rows} rows, {SUMMARY_JSON} counted {trials}"
+    try:
+        check_npz(out / ARRAYS_NPZ)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        return f"{ARRAYS_NPZ} is not an archive ioda writes ({exc})"
     return None
+
+
+class ConfigMismatch(IODAError):
+    """A folder holds a complete job of another config, which resuming would replace."""
 
 
 def read_complete(out_dir: str | Path, config: dict) -> dict[str, Any] | None:
@@ -132,20 +201,45 @@ def read_complete(out_dir: str | Path, config: dict) -> dict[str, Any] | None:
     None when there is none; a folder with results that are not whole (see
     [job_problem][ioda.core.results.job_problem]) or that ran too few episodes is
     logged as a warning and run again.
+
+    Raises:
+        ConfigMismatch: the folder holds a complete job of another config; its results
+            are kept, and the message names the keys where the two configs differ.
     """
     out = Path(out_dir)
     if not (out / SUMMARY_JSON).exists():
         return None
     problem = job_problem(out)
     if problem is None:
-        document = json.loads((out / SUMMARY_JSON).read_text())
+        document = read_summary(out)
         if document.get("config") != config:
-            return None
+            raise ConfigMismatch(
+                f"resume: {str(out)!r} holds a complete job of another config, which would be "
+                f"replaced; it differs at {config_difference(document.get('config'), config)}. "
+                "Resume into the sweep folder of that config, or give another folder")
         if document["summary"]["trials"] == config.get("episodes", document["summary"]["trials"]):
             return document["summary"]
         problem = f"it ran {document['summary']['trials']} episodes, not {config['episodes']}"
     log.warning("resume: %s holds results that are not complete (%s); running it again", out, problem)
     return None
+
+
+def config_difference(kept: Any, new: Any, limit: int = 6) -> str:
+    """``key: kept -> new`` for the first ``limit`` keys where two configs differ."""
+    def flat(node: Any, prefix: str = "") -> dict[str, Any]:
+        if not isinstance(node, dict):
+            return {prefix or "(config)": node}
+        out: dict[str, Any] = {}
+        for key, value in node.items():
+            out.update(flat(value, f"{prefix}{key}.") if isinstance(value, dict)
+                       else {f"{prefix}{key}": value})
+        return out
+
+    a, b = flat(kept), flat(new)
+    keys = [k for k in dict.fromkeys([*a, *b]) if a.get(k, "<absent>") != b.get(k, "<absent>")]
+    shown = [f"{k.rstrip('.')}: {a.get(k, '<absent>')!r} (kept) -> {b.get(k, '<absent>')!r} (this run)"
+             for k in keys[:limit]]
+    return "; ".join(shown) + (f"; and {len(keys) - limit} more" if len(keys) > limit else "")
 
 
 def write_error(out_dir: str | Path, columns: dict[str, Any], error: BaseException,
@@ -215,13 +309,15 @@ def read_job(folder: str | Path) -> Job:
         problem = job_problem(folder)
         if problem is not None:
             raise IncompleteJob(folder, problem)
-        document = json.loads((folder / SUMMARY_JSON).read_text())
-        return Job(folder, pd.read_csv(folder / RESULTS_CSV), document["summary"],
-                   document.get("config"))
+        document = read_summary(folder)
+        rows = pd.read_csv(folder / RESULTS_CSV) if document["summary"]["trials"] else pd.DataFrame()
+        return Job(folder, rows, document["summary"], document.get("config"))
     if (folder / ERROR_JSON).exists():
-        record = json.loads((folder / ERROR_JSON).read_text())
-        rows = pd.DataFrame([{**record["columns"], "error": record["error"]}])
-        return Job(folder, rows, None, None, record["error"])
+        record = read_json(folder / ERROR_JSON)
+        if not isinstance(record, dict) or not isinstance(record.get("columns"), dict):
+            raise ValueError(f"{ERROR_JSON} is not a record ioda writes")
+        rows = pd.DataFrame([{**record["columns"], "error": str(record.get("error"))}])
+        return Job(folder, rows, None, None, str(record.get("error")))
     raise IncompleteJob(folder, f"holds no job: neither {SUMMARY_JSON} nor {ERROR_JSON}")
 
 

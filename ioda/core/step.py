@@ -55,6 +55,13 @@ class IODA:
             after step, as a control loop gives them, are then projected faster, with
             the same answers. Call [`reset`][ioda.core.step.IODA.reset] when an episode
             starts. False opts out.
+        calibration: how the detector's threshold was calibrated (the fields of a
+            [Calibration][ioda.core.calibration.Calibration]); only recorded.
+
+    A `stateful` detector (a window over time) scores the states given to `imagine` as
+    its episode's next states, and a detector with `time_thresholds_` is judged against
+    the threshold of the step's time since [`reset`][ioda.core.step.IODA.reset]: call it
+    when an episode starts (the [Controller][ioda.Controller] does).
 
     Raises:
         IODAError: naming the part, when a part is not fitted, cannot handle states of
@@ -74,7 +81,7 @@ class IODA:
     def __init__(self, detector: Detector, search: Search, history: History, *,
                  metric: Metric | None = None, detector_shares_search: bool = False,
                  search_fallback: str | None = None, cache_hits: Sequence[str] = (),
-                 track: bool = True):
+                 track: bool = True, calibration: dict[str, Any] | None = None):
         self.history = check_history(history)
         probe = history.states[-1:]
         for role, part, attribute in (("detector", detector, "threshold_"),
@@ -103,6 +110,10 @@ class IODA:
         self.detector_shares_search = bool(detector_shares_search)
         self.search_fallback = search_fallback
         self.cache_hits = list(cache_hits)
+        self.calibration = dict(calibration or {"method": "quantile"})
+        self._stateful = bool(type(detector).stateful)
+        self._time_thresholds = detector.time_thresholds_
+        self._t = 0  # steps since reset, for time-varying thresholds
         # A state is validated once per step; the parts skip it where they can.
         self._score_unchecked = takes_check_input(detector.score)
         self._query_unchecked = takes_check_input(search.query)
@@ -115,9 +126,13 @@ class IODA:
         return self._tracker is not None
 
     def reset(self) -> None:
-        """Start an episode: forget the states of the last one (they only sped it up)."""
+        """Start an episode: forget the states of the last one (the tracker's, a stateful
+        detector's) and restart the time of time-varying thresholds."""
         if self._tracker is not None:
             self._tracker.reset()
+        if self._stateful:
+            self.detector.reset()
+        self._t = 0
 
     @property
     def dim(self) -> int:
@@ -139,6 +154,8 @@ class IODA:
                 parameters, if it has any, did not run).
             cache_hits: the kinds loaded from the artefact cache, e.g.
                 `["detector", "search"]`.
+            calibration: how the threshold was calibrated (`method`, and for conformal
+                calibration `alpha`, `holdout`, `unit`, `bin_steps`, `seed`).
         """
         return {
             "detector": _label(self.detector),
@@ -147,6 +164,7 @@ class IODA:
             "search_fallback": self.search_fallback,
             "detector_shares_search": self.detector_shares_search,
             "cache_hits": list(self.cache_hits),
+            "calibration": dict(self.calibration),
         }
 
     def imagine(self, states) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
@@ -166,12 +184,20 @@ class IODA:
         if self.detector_shares_search:  # knn: one query gives the score and the projection
             dist, idx = self._query(X, self._k)
             score = self.detector.score_from_distances(dist)
+        elif self._stateful:  # the rows are the episode's next states
+            score = self.detector.score_next(X)
         elif self._score_unchecked:
             score = self.detector.score(X, check_input=False)
         else:
             score = self.detector.score(X)
+        if self._time_thresholds is None:
+            threshold = self.detector.threshold_
+        else:
+            bins = (self._t + np.arange(len(X))) // self.detector.time_bin_steps_
+            threshold = self._time_thresholds[np.minimum(bins, len(self._time_thresholds) - 1)]
+        self._t += len(X)
         # Not "score > threshold": a state the detector cannot score (NaN) is unfamiliar.
-        ood = ~(score <= self.detector.threshold_)
+        ood = ~(score <= threshold)
         n_ood = np.count_nonzero(ood)
         distance, index = _unprojected(len(X))
         if n_ood == 0:

@@ -9,13 +9,50 @@ from pathlib import Path
 
 import pandas as pd
 
+from ioda.core.errors import IODAError
 from ioda.core.files import atomic_write
 from ioda.core.plugins import registry
-from ioda.core.results import collect
+from ioda.core.results import ERROR_JSON, STUDY_JSON, SUMMARY_JSON, collect
 from ioda.report.report import write_report
 from ioda.report.study import is_study, write_study_report
 
 COLLECTED_CSV = "results.csv"
+REQUIRED_COLUMNS = ("job", "task", "condition")
+"""The columns a collected CSV must hold to be re-reported."""
+
+
+def check_out(out: Path, source: Path, default: bool) -> None:
+    """Refuse a report folder that would write outside ``source`` or over a job's own files.
+
+    The default folder (``SOURCE/report``) of a received sweep folder may be a symlink
+    leading elsewhere; a folder that holds a job (``--out JOB``) would have its
+    ``results.csv`` replaced by the collected table.
+
+    Raises:
+        IODAError: naming the folder and why.
+    """
+    if default and out.is_symlink():
+        raise IODAError(f"the report folder {str(out)!r} is a symlink to {str(out.resolve())!r}, "
+                        f"outside {str(source)!r}; refused (remove it, or give --out)")
+    for name in (SUMMARY_JSON, ERROR_JSON, STUDY_JSON):
+        if (out / name).exists():
+            raise IODAError(f"--out {str(out)!r} holds a job or study ({name}); the report's "
+                            f"{COLLECTED_CSV} would replace its own. Give another folder "
+                            "(the default is SOURCE/report)")
+
+
+def read_collected(path: Path) -> pd.DataFrame:
+    """A CSV written by an earlier ``ioda-report``; an error naming what a foreign one lacks."""
+    try:
+        frame = pd.read_csv(path)
+    except (ValueError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise IODAError(f"{str(path)!r} is not a readable CSV: {exc}") from exc
+    missing = [c for c in REQUIRED_COLUMNS if c not in frame]
+    if missing:
+        raise IODAError(f"{str(path)!r} is not a table collected by ioda-report: it lacks the "
+                        f"column(s) {', '.join(map(repr, missing))} (it has {list(frame.columns)[:8]}); "
+                        "give the run or sweep directory instead")
+    return frame
 
 
 def task_figures(frame: pd.DataFrame, root: Path, out: Path) -> dict[str, list[Path]]:
@@ -37,11 +74,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None,
                         help="where to write the report (default: SOURCE/report, or beside the CSV)")
     args = parser.parse_args(argv)
+    try:
+        return _report(args)
+    except IODAError as exc:
+        print(f"ioda-report: {exc}", file=sys.stderr)
+        return 2
+
+
+def _report(args: argparse.Namespace) -> int:
+    if args.source.is_dir():
+        check_out(args.out or args.source / "report", args.source, args.out is None)
     if args.source.is_dir() and is_study(args.source):  # ioda-play +study=...: Figs. 3, 4, 6
         print(f"study report in {write_study_report(args.source, args.out)}")
         return 0
     if args.source.is_file():
-        frame = pd.read_csv(args.source)
+        frame = read_collected(args.source)
         out = args.out or args.source.parent
     elif args.source.is_dir():
         skipped: list[str] = []

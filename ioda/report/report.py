@@ -15,6 +15,7 @@ from ioda.core.plugins import registry
 from ioda.report.leaderboard import REPLICATE
 from ioda.report.leaderboard import section as leaderboard_section
 from ioda.stats import compare, correlation, format_mean_ci, mean_ci, nested_mean_ci
+from ioda.stats.ttest import TOO_SMALL_NOTE
 
 
 @dataclass(frozen=True)
@@ -116,10 +117,15 @@ def comparison_table(frame: pd.DataFrame, spec: TaskMetrics) -> str:
     lines = [f"| A | B | mean {spec.main} A | mean B | t | p | BF10 |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     groups = dict(tuple(frame.groupby("label", sort=True)))
+    small = []
     for a, b in itertools.combinations(groups, 2):
         c = compare(_units(groups[a], spec.main), _units(groups[b], spec.main))
         lines.append(f"| {a} | {b} | {c.mean_a:.3g} | {c.mean_b:.3g} | {c.t:.3g} | "
                      f"{c.p:.3g} | {c.bf10:.3g} |")
+        if c.too_small:
+            small.append(f"{a} against {b} (n = {c.n_a} and {c.n_b})")
+    if small:
+        lines += ["", f"Too few units ({TOO_SMALL_NOTE}): " + "; ".join(small) + "."]
     return "\n".join(lines)
 
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import io
 import itertools
-import json
 import math
 from pathlib import Path
 
@@ -27,10 +26,11 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from ioda.core.errors import IODAError
-from ioda.core.files import atomic_write, save_figure
+from ioda.core.files import atomic_write, read_json, save_figure
 from ioda.core.plugins import registry
 from ioda.core.results import STUDY_JSON, collect
 from ioda.stats import compare, correlation, format_mean_ci, format_value, mean_ci
+from ioda.stats.ttest import TOO_SMALL_NOTE
 
 COLOURS = {"rl": "#c44e52", "stop": "#dd8452", "ioda": "#4c72b0"}
 
@@ -54,10 +54,15 @@ def per_condition(frame: pd.DataFrame, column: str, conditions: list[str]) -> st
 def between(frame: pd.DataFrame, column: str, conditions: list[str]) -> str:
     """Markdown: every pair of conditions compared on ``column`` (t-test, p, JZS BF10)."""
     lines = ["| A | B | mean A | mean B | t | p | BF10 |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    small = []
     for a, b in itertools.combinations(conditions, 2):
         r = compare(frame.loc[frame["condition"] == a, column], frame.loc[frame["condition"] == b, column])
         cells = [format_value(v) for v in (r.mean_a, r.mean_b, r.t, r.p, r.bf10)]
         lines.append(f"| {a} | {b} | " + " | ".join(cells) + " |")
+        if r.too_small:
+            small.append(f"{a} against {b} (n = {r.n_a} and {r.n_b})")
+    if small:
+        lines += ["", f"Too few units ({TOO_SMALL_NOTE}): " + "; ".join(small) + "."]
     return "\n".join(lines)
 
 
@@ -137,8 +142,11 @@ def write_study_report(root: str | Path, out_dir: str | Path | None = None) -> P
     """Write ``report.md``, ``results.csv`` and the figures of the study folder ``root``."""
     root = Path(root)
     out = Path(out_dir) if out_dir is not None else root / "report"
-    document = json.loads((root / STUDY_JSON).read_text())
-    protocol = document["protocol"]
+    try:
+        document = read_json(root / STUDY_JSON)
+        protocol = document["protocol"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise IODAError(f"{str(root / STUDY_JSON)!r} is not a study record ioda writes: {exc}") from exc
     skipped: list[str] = []
     frame = collect(root, skipped)
     if "participant" not in frame:

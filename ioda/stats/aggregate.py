@@ -113,11 +113,30 @@ def stratified_bootstrap_ci(scores: Sequence, statistic: Callable = iqm, *, reps
 
     rng = np.random.default_rng(seed)
     point = apply(tasks)
-    draws = np.empty(reps)
-    for i, sample in enumerate(stratified_redraws(tasks, reps, rng)):
-        draws[i] = apply(sample)
+    if statistic is iqm and pooled:  # every sample at once: the same draws, many times faster
+        draws = iqm_rows(np.concatenate(list(stratified_redraw_arrays(tasks, reps, rng)), axis=1))
+    else:
+        draws = np.empty(reps)
+        for i, sample in enumerate(stratified_redraws(tasks, reps, rng)):
+            draws[i] = apply(sample)
     low, high = percentile_interval(draws, confidence)
     return float(point), low, high
+
+
+def stratified_redraw_arrays(tasks: Sequence[np.ndarray], reps: int,
+                             rng: np.random.Generator) -> Iterator[np.ndarray]:
+    """Per task, its ``reps`` stratified-bootstrap redraws at once, ``(reps, runs)``: the
+    samples of [stratified_redraws][ioda.stats.aggregate.stratified_redraws], task by task."""
+    for t in tasks:
+        yield t[rng.integers(len(t), size=(reps, len(t)))]
+
+
+def iqm_rows(values: np.ndarray) -> np.ndarray:
+    """[iqm][ioda.stats.aggregate.iqm] of each row of ``values`` ``(k, n)``."""
+    n = values.shape[1]
+    low = int(0.25 * n)
+    high = n - low
+    return np.partition(values, (low, high - 1), axis=1)[:, low:high].mean(axis=1)
 
 
 def task_mean_ci(scores: Sequence, *, reps: int = 2000, confidence: float = 0.95,

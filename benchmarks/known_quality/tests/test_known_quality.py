@@ -6,7 +6,16 @@ import pytest
 from ioda.testing import parametrize_with_checks
 from omegaconf import OmegaConf
 
-from ioda_known_quality import DETECTORS, QUALITIES, Known90, Known100, KnownQuality, draws
+from ioda_known_quality import (
+    DETECTORS,
+    QUALITIES,
+    REGIONAL,
+    Known90,
+    Known100,
+    KnownQuality,
+    Regional90,
+    draws,
+)
 
 RNG = np.random.default_rng(0)
 # nav2d states [x, y, goal_x, goal_y] over its plane, about half outside the workspace.
@@ -19,7 +28,7 @@ def outside(states):
     return ~np.all(np.abs(states[:, :2]) <= (0.5, 2.5), axis=1)
 
 
-@parametrize_with_checks(list(DETECTORS))
+@parametrize_with_checks([*DETECTORS, *REGIONAL])
 def test_known_quality_meets_the_contract(check):
     check()
 
@@ -27,6 +36,7 @@ def test_known_quality_meets_the_contract(check):
 def test_installed_package_registers_each_quality_by_name():
     registry = ioda.registry("detector")
     assert [registry[f"known{q}"] for q in QUALITIES] == list(DETECTORS)
+    assert [registry[f"regional{q}"] for q in QUALITIES[1:]] == list(REGIONAL)
     assert "known" not in registry  # the generic class is not a leaderboard entry
 
 
@@ -142,3 +152,14 @@ def test_in_a_pour_run_known100_flags_exactly_the_tasks_tilted_steps(tmp_path):
         tilted, ood = arrays["oracle_tilted_0"], arrays["ood_0"]
     assert tilted.any() and not tilted.all()
     assert np.array_equal(ood, tilted)
+
+
+def test_regional_errors_come_in_cells_at_the_same_rate():
+    det = Regional90().fit(D)
+    assert det.cell == 0.25 and det.quality == 0.9
+    flags, truth = det.predict(STATES), outside(STATES)
+    assert abs((flags == truth).mean() - 0.9) < 0.03
+    corners = np.floor(STATES[:2000] / 0.25) * 0.25
+    a, b = corners + 0.01, corners + 0.24  # two states of each cell
+    wrong_a, wrong_b = det.predict(a) != outside(a), det.predict(b) != outside(b)
+    assert wrong_a.any() and np.array_equal(wrong_a, wrong_b)

@@ -38,7 +38,8 @@ def test_a_task_value_of_the_wrong_type_is_a_hydra_error(cfg_of):
 
 
 def test_a_task_key_typo_fails_the_job_before_any_work(cfg_of, tmp_path):
-    with pytest.raises(ioda.IODAError, match="task 'reacher' has no key\\(s\\) 'max_stepz'; its keys: "
+    with pytest.raises(ioda.IODAError, match="task 'reacher' has no key\\(s\\) 'max_stepz' \\(did "
+                                             "you mean 'max_steps'\\?\\); its keys: "
                                              "max_steps, success_radius"):
         run(cfg_of("task.max_stepz=10"), tmp_path / "out")
     assert not (tmp_path / "out").exists()

@@ -8,10 +8,13 @@ the outermost bin and scores like an edge state of D; isolation forests cut alon
 at a time, so such a state is hardly easier to isolate than a familiar one; and on a
 constant history every state falls in the same bin or leaf.
 
-One state per control step: a PyOD class whose score of a state depends on the other
-states scored with it is refused by name, with the reason (the classes in `BATCH_DEPENDENT`,
-measured on every class PyOD ships); any other class is checked at fit, on a few states
-scored together and one by one.
+One state per control step: PyOD's ECOD and COPOD score a batch together with D (their
+empirical distributions are refitted on D and the batch), so the adapter gives them one
+state at a time (`PER_STATE`): each state's score is PyOD's own score of that state alone
+against D, in a batch as in a control step. A class whose score of a state depends on the
+other states scored with it, and that cannot be given one state alone, is refused by
+name, with the reason (the classes in `BATCH_DEPENDENT`, measured on every class PyOD
+ships); any other class is checked at fit, on a few states scored together and one by one.
 """
 
 from __future__ import annotations
@@ -38,8 +41,6 @@ _AMONG = ("scores a state by its neighbourhood among the states scored with it, 
 # class PyOD ships (scored in a batch of 15 and one by one); those needing labels, other
 # detectors, optional packages or one-dimensional data fail at fit anyway.
 BATCH_DEPENDENT: dict[str, str] = {
-    "ECOD": _BATCH + " (its empirical CDFs are refitted on D together with the batch)",
-    "COPOD": _BATCH + " (its empirical copula is refitted on D together with the batch)",
     "LMDD": _BATCH + " (a state's score is its share of the batch's own deviation)",
     "ROD": _BATCH + " (its scores are scaled over the batch: alone, every state scores the same)",
     "RGraph": _BATCH + " (each state is represented by the other states of the batch)",
@@ -53,6 +54,13 @@ BATCH_DEPENDENT: dict[str, str] = {
     "SOD": _AMONG,
     "LOCI": _AMONG,
 }
+PER_STATE: dict[str, str] = {
+    "ECOD": "its empirical CDFs are refitted on D together with the states it scores",
+    "COPOD": "its empirical copula is refitted on D together with the states it scores",
+}
+"""PyOD classes whose `decision_function` scores D together with the batch: the adapter
+scores each state alone (D and that state), so a batch gives each state the score it has
+in a control step. Slower: one PyOD call per state, each over all of D."""
 _PROBES = 6  # states of D scored together and one by one at fit
 
 
@@ -84,10 +92,11 @@ class PyOD(Detector):
     The threshold is the `quantile` of PyOD's own `decision_scores_` (the scores of D
     as PyOD computes them at fit, e.g. leaving each state out of its own neighbours).
 
-    PyOD detectors that score a batch against itself together with the training data
-    (ECOD, COPOD, and others in `BATCH_DEPENDENT`) would give a state another score
-    alone, as a control step scores it, than in a batch; fit refuses them by name, and
-    refuses any other class whose scores of a few states of D differ scored together and
+    PyOD's ECOD and COPOD score a batch together with D: the adapter scores each state of
+    a batch alone (`PER_STATE`), so every state gets PyOD's own score of that one state
+    against D. Detectors whose score of a state depends on the other states of the batch
+    and means nothing alone (`BATCH_DEPENDENT`: LMDD, ROD, SOS, ...) are refused by name;
+    so is any other class whose scores of a few states of D differ scored together and
     one by one.
 
     Args:
@@ -170,6 +179,11 @@ class PyOD(Detector):
     def _score(self, X: np.ndarray) -> np.ndarray:
         if self.accelerator_ is not None and len(X) <= _ACCELERATED_ROWS:
             return self.accelerator_.score(X)
+        if self.model in PER_STATE:  # each state alone against D, as a control step scores it
+            return np.array([self._pyod_scores(x[None])[0] for x in X], dtype=np.float64)
+        return self._pyod_scores(X)
+
+    def _pyod_scores(self, X: np.ndarray) -> np.ndarray:
         return np.asarray(self.model_.decision_function(X), dtype=np.float64).reshape(-1)
 
 

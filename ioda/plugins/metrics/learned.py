@@ -126,6 +126,7 @@ class Learned(Metric):
     test_params: ClassVar[dict[str, Any]] = {"epochs": 3}
     cosmetic_params: ClassVar[frozenset[str]] = frozenset({"progress"})
     cacheable: ClassVar[bool] = True
+    file_params: ClassVar[tuple[str, ...]] = ("weights",)  # keyed by content (ioda.core.cache)
 
     def __init__(self, hidden_dims: tuple[int, ...] = (64, 64), embed_dim: int = 16, window: int = 3,
                  epochs: int = 20, batch_size: int = 128, lr: float = 1e-3, action_weight: float = 0.5,

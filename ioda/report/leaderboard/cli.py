@@ -42,8 +42,21 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--runs", type=Path, default=None,
                         help="also write one row per run (job) here: a small CSV from which "
                              "the leaderboard can be rebuilt")
+    parser.add_argument("--detectors", nargs="*", default=None,
+                        help="rank only these detectors (default: every detector in the results)")
     parser.add_argument("--reps", type=int, default=2000, help="bootstrap samples")
     return parser
+
+
+def _only(frame: pd.DataFrame, detectors: list[str] | None) -> pd.DataFrame:
+    if detectors is None:
+        return frame
+    found = set(frame["detector"].dropna().astype(str)) if "detector" in frame else set()
+    missing = sorted(set(detectors) - found)
+    if missing:
+        raise IODAError(f"--detectors names {missing}, which the results do not hold; they "
+                        f"hold {sorted(found)}")
+    return frame[frame["detector"].astype(str).isin(detectors)]
 
 
 def _frame(paths: list[Path]) -> pd.DataFrame:
@@ -73,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     if len(args.source) == 1 and args.source[0].suffix == ".json":
         document = read_document(args.source[0])
     else:
-        frame = _frame(args.source)
+        frame = _only(_frame(args.source), args.detectors)
         task = _task(frame, args.task)
         main_metric = registry("task")[task].main_metric
         if args.runs is not None:

@@ -4,8 +4,9 @@ rendered.
 Every number of the page is in it: each entry's rank, normalised score and its CI, the
 IQM and mean of the raw metric, success, the detection numbers (AUROC, TPR, FPR, the
 share flagged), the intervention cost where the runs carry it, the IODA step's cost, the
-per-setting means, the pairs whose score CIs do not overlap and the probability of
-improvement between every pair. NaN is written as ``null``.
+per-setting means, the pairs whose score CIs do not overlap, every pair's paired
+difference on the policies both ran on, and the probability of improvement between every
+pair. NaN is written as ``null``.
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ from typing import Any
 
 from ioda.core.errors import IODAError
 from ioda.core.files import atomic_write
-from ioda.report.leaderboard.entries import Entry, Ranking
+from ioda.report.leaderboard.entries import REPLICATE, Entry, Ranking
 from ioda.stats import probability_of_improvement_ci
+from ioda.stats.paired import paired_difference_ci
 
 FORMAT = "ioda-leaderboard/1"
 CONFIDENCE = 0.95
@@ -65,6 +67,28 @@ def separations(ranking: Ranking) -> list[dict[str, str]]:
     return pairs
 
 
+def paired(ranking: Ranking, confidence: float = CONFIDENCE) -> list[dict[str, Any]] | None:
+    """Every pair's difference in the score on the policies both ran on, X ranked above Y,
+    with its paired CI ([ioda.stats.paired][]): ``separated`` when the CI lies above 0.
+
+    None when the runs are not rescaled per policy seed (no ``policy_seed``: nothing pairs).
+    """
+    if not any(e.units for e in ranking.entries) or one_run_per_setting(ranking):
+        return None
+    out = []
+    for i, a in enumerate(ranking.entries):
+        for b in ranking.entries[i + 1:]:
+            shared = [s for s in sorted(a.units) if s in b.units
+                      and set(a.units[s]) & set(b.units[s])]
+            x = [[a.units[s][r] for r in sorted(set(a.units[s]) & set(b.units[s]))] for s in shared]
+            y = [[b.units[s][r] for r in sorted(set(a.units[s]) & set(b.units[s]))] for s in shared]
+            d = (paired_difference_ci(x, y, reps=ranking.reps, confidence=confidence,
+                                      seed=ranking.seed) if shared else (math.nan,) * 3)
+            out.append({"better": a.detector, "worse": b.detector, **_interval(d),
+                        "separated": bool(d[1] > 0), "settings": len(shared)})
+    return out
+
+
 def improvements(ranking: Ranking, confidence: float = CONFIDENCE) -> list[dict[str, Any]]:
     """``P(X better than Y)`` with its CI for every pair, X ranked above Y.
 
@@ -104,10 +128,12 @@ def to_document(ranking: Ranking, task: str, main: str, *, images: dict[str, str
         "setting_keys": ranking.keys, "settings": ranking.settings,
         "ranges": {s: {"worst": w, "best": b} for s, (w, b) in ranking.ranges.items()},
         "left_out": ranking.left_out, "replicate": ranking.replicate,
+        "rescaled_per_run": ranking.replicate == REPLICATE,
         "confidence": confidence, "reps": ranking.reps, "seed": ranking.seed,
         "one_run_per_setting": alone, "labels": labels, "columns": columns,
         "entries": [_entry(i, e, counted) for i, e in enumerate(ranking.entries, 1)],
         "separations": None if alone else separations(ranking),
+        "paired": paired(ranking, confidence),
         "improvement": improvements(ranking, confidence),
         "images": dict(images or {}),
     }

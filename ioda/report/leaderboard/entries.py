@@ -15,7 +15,6 @@ import pandas as pd
 from ioda.core.errors import IODAError
 from ioda.core.plugins import registry
 from ioda.stats import iqm, mean_ci, normalise, stratified_bootstrap_ci, task_mean_ci, task_ranges
-from ioda.stats.rescale import informative
 
 REPLICATE = "policy_seed"  # the column naming a run's independently trained policy
 COST = "ioda_ms_per_step"
@@ -45,6 +44,7 @@ class Entry:
     by_setting: dict[str, MeanCI] = field(default_factory=dict)
     extra: dict[str, dict[str, MeanCI]] = field(default_factory=dict)
     strata: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    units: dict[str, dict[float, float]] = field(default_factory=dict, repr=False)
     lower: bool = False
 
 
@@ -103,12 +103,16 @@ def rank(frame: pd.DataFrame, task: str, main: str, *, reps: int = 2000, seed: i
          extra: tuple[str, ...] = ("flagged_fraction",)) -> Ranking:
     """Rank every detector run under IODA in ``frame`` for ``task`` by its normalised score.
 
-    In each setting every run's ``main`` is rescaled so that the worst detector's mean is
-    0 and the best's 1 ([ioda.stats.rescale][]; the sign flipped first where lower is
-    better); a detector's score is the mean over settings of its mean rescaled run, each
-    setting weighing the same, with a stratified-bootstrap CI (policy seeds redrawn within
-    each setting). Ties in the score go to the better raw mean. ``extra`` columns are
-    averaged per setting as well (a column the results lack is left out).
+    Every run's ``main`` is rescaled within its setting and policy seed, against the
+    entries that ran on the same policy there: the worst one's run is 0 and the best one's
+    1 ([ioda.stats.rescale][]; the sign flipped first where lower is better). So what a
+    policy does to every detector alike (an easy or a hard policy) cancels, and a run says
+    where the detector stands among the others on that policy. A detector's score is the
+    mean over settings of its mean rescaled run, each setting weighing the same, with a
+    stratified-bootstrap CI (policy seeds redrawn within each setting). Without a
+    ``policy_seed`` column each job is its own run and is rescaled against the setting's
+    means. Ties in the score go to the better raw mean. ``extra`` columns are averaged per
+    setting as well (a column the results lack is left out).
     """
     lower = lower_is_better(task)
     rows = frame[(frame["task"] == task) & (frame["condition"] == "ioda")]
@@ -131,7 +135,11 @@ def rank(frame: pd.DataFrame, task: str, main: str, *, reps: int = 2000, seed: i
             groups[str(detector)], strata[str(detector)] = group, found
     signed = {d: {s: sign * v for s, v in found.items()} for d, found in strata.items()}
     ranges = task_ranges(signed) if signed else {}
-    scaled = normalise(signed, ranges)
+    if replicate == REPLICATE:  # the entries share their policies: rescale on each one
+        scaled, units = _normalise_per_run(
+            {d: _replicate_means(g, main, settings, replicate) for d, g in groups.items()}, sign)
+    else:
+        scaled, units = normalise(signed, ranges), {}
     entries = []
     for detector, group in groups.items():
         mine = [scaled[detector][s] for s in sorted(scaled[detector])]
@@ -150,13 +158,49 @@ def rank(frame: pd.DataFrame, task: str, main: str, *, reps: int = 2000, seed: i
             extra={c: _per_setting(group, c, settings, replicate)
                    for c in (*extra, *([INTERVENTION] if has_cost else []))
                    if c in group and group[c].notna().any()},
-            strata=strata[detector], lower=lower))
+            strata=strata[detector], units=units.get(detector, {}), lower=lower))
     entries.sort(key=lambda e: (_last_if_nan(-e.score[0]), _last_if_nan(-sign * e.mean[0]),
                                 e.detector))
-    left_out = [s for s in settings if s in ranges and not informative(ranges[s])]
+    left_out = [s for s in settings if s in ranges
+                and not any(s in scaled[d] for d in scaled)]
     # Ranges of the raw metric (worst, best), for the page.
     raw = {s: (sign * w, sign * b) for s, (w, b) in ranges.items()}
     return Ranking(entries, keys, settings, raw, left_out, replicate, reps, seed)
+
+
+def _replicate_means(group: pd.DataFrame, main: str, settings: list[str],
+                     replicate: str) -> dict[str, pd.Series]:
+    """Per setting, the mean ``main`` of each replicate's runs (several jobs of one policy
+    seed, e.g. other episode seeds, are one run)."""
+    out = {}
+    for s in settings:
+        values = group.loc[group["setting"] == s].groupby(replicate)[main].mean().dropna()
+        if len(values):
+            out[s] = values
+    return out
+
+
+def _normalise_per_run(units: dict[str, dict[str, pd.Series]], sign: float
+                       ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict]]:
+    """Each run rescaled within its setting *and policy seed*: 0 the worst entry's run on that
+    policy, 1 the best one's; a policy on which every entry scores the same is left out.
+
+    Returns ``{entry: {setting: rescaled runs}}`` (runs in replicate order) and
+    ``{entry: {setting: {replicate: rescaled run}}}``.
+    """
+    table = {d: {(s, float(r)): [sign * float(v)] for s, runs in found.items()
+                 for r, v in runs.items()} for d, found in units.items()}
+    scaled = normalise(table, task_ranges(table))
+    by_setting: dict[str, dict[str, dict[float, float]]] = {}
+    for d, cells in scaled.items():
+        for (s, r), value in sorted(cells.items()):
+            by_setting.setdefault(d, {}).setdefault(s, {})[r] = float(value[0])
+    arrays = {d: {s: np.array(list(runs.values())) for s, runs in found.items()}
+              for d, found in by_setting.items()}
+    for d in units:
+        arrays.setdefault(d, {})
+        by_setting.setdefault(d, {})
+    return arrays, by_setting
 
 
 def _last_if_nan(key: float) -> float:

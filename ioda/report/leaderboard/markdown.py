@@ -34,39 +34,71 @@ def _where(document: dict) -> str:
 
 
 def ranking_table(document: dict) -> str:
-    """Rank, detector, runs, score [CI], IQM [CI], mean, success, detection, costs."""
-    entries, labels, main = document["entries"], document["labels"], document["metric"]
+    """Rank, detector, runs, score [CI], mean, success, flagged, costs."""
+    entries, main = document["entries"], document["metric"]
     success = any(not math.isnan(_mean(e["success"])) for e in entries)
     intervention = any(e["intervention_cost"] is not None for e in entries)
-    head = (["rank", "detector", "runs", "score [95% CI]", f"{main} IQM [95% CI]",
-             f"{main} mean"] + (["success"] if success else [])
-            + [f"AUROC {lb}" for lb in labels] + [f"TPR / FPR {lb}" for lb in labels]
-            + ["flagged"] + (["intervention cost"] if intervention else []) + ["ms / step"])
+    head = (["rank", "detector", "runs", "score [95% CI]", f"{main} mean"]
+            + (["success"] if success else []) + ["flagged"]
+            + (["intervention cost"] if intervention else []) + ["ms / step"])
     lines = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
     for e in entries:
-        d = e["detection"]
         cells = [str(e["rank"]), f"`{e['detector']}`", str(e["runs"]), _interval(e["score"]),
-                 _interval(e["iqm"]), _ci(e["mean"])]
+                 _ci(e["mean"])]
         cells += [_ci(e["success"])] if success else []
-        cells += [_ci(d.get(f"auroc_{lb}")) for lb in labels]
-        cells += [f"{_num(_mean(d.get(f'tpr_{lb}')))} / {_num(_mean(d.get(f'fpr_{lb}')))}"
-                  for lb in labels]
-        cells += [_num(_mean(d.get("flagged_fraction")))]
+        cells += [_num(_mean(e["detection"].get("flagged_fraction")))]
         cells += [_ci(e["intervention_cost"])] if intervention else []
         cells += [_num(e["ms_per_step"], 3)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def setting_table(document: dict, column: str | None = None) -> str:
-    """Mean ``metric`` (or the per-setting ``column``) ± 95% CI, detectors x settings."""
-    settings = document["settings"]
-    lines = ["| detector | " + " | ".join(settings) + " |",
-             "| --- | " + " | ".join("---" for _ in settings) + " |"]
+def detection_table(document: dict) -> str:
+    """Detector, AUROC and TPR / FPR against each oracle label, and the raw metric's IQM."""
+    labels, main = document["labels"], document["metric"]
+    head = (["detector"] + [f"AUROC {lb}" for lb in labels]
+            + [f"TPR / FPR {lb}" for lb in labels] + [f"{main} IQM [95% CI]"])
+    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
     for e in document["entries"]:
-        values = e["by_setting"] if column is None else e["per_setting"].get(column, {})
-        lines.append(f"| `{e['detector']}` | "
-                     + " | ".join(_ci(values.get(s)) for s in settings) + " |")
+        d = e["detection"]
+        cells = [f"`{e['detector']}`"] + [_ci(d.get(f"auroc_{lb}")) for lb in labels]
+        cells += [f"{_num(_mean(d.get(f'tpr_{lb}')))} / {_num(_mean(d.get(f'fpr_{lb}')))}"
+                  for lb in labels]
+        lines.append("| " + " | ".join(cells + [_interval(e["iqm"])]) + " |")
+    return "\n".join(lines)
+
+
+WIDEST = 5
+"""Settings per table, and entries up to which P(improvement) is a matrix: a page stays
+readable on a laptop's screen, never wider than it."""
+
+
+def setting_table(document: dict, column: str | None = None) -> str:
+    """Mean ``metric`` (or the per-setting ``column``) ± 95% CI, detectors x settings, in
+    tables of at most [WIDEST][ioda.report.leaderboard.markdown.WIDEST] settings each."""
+    tables = []
+    for start in range(0, len(document["settings"]), WIDEST):
+        settings = document["settings"][start:start + WIDEST]
+        lines = ["| detector | " + " | ".join(settings) + " |",
+                 "| --- | " + " | ".join("---" for _ in settings) + " |"]
+        for e in document["entries"]:
+            values = e["by_setting"] if column is None else e["per_setting"].get(column, {})
+            lines.append(f"| `{e['detector']}` | "
+                         + " | ".join(_ci(values.get(s)) for s in settings) + " |")
+        tables.append("\n".join(lines))
+    return "\n\n".join(tables)
+
+
+def next_improvement_table(document: dict) -> str:
+    """P(each detector better than the next one down) with its CI: the matrix's diagonal."""
+    p = {(i["x"], i["y"]): i for i in document["improvement"]}
+    names = [e["detector"] for e in document["entries"]]
+    lines = ["| detector | next one down | P(better) [95% CI] |", "| --- | --- | --- |"]
+    for x, y in zip(names, names[1:], strict=False):
+        item = p.get((x, y))
+        if item is not None and item["point"] is not None:
+            text = f"{_num(item['point'])} [{_num(item['low'])}, {_num(item['high'])}]"
+            lines.append(f"| `{x}` | `{y}` | {text} |")
     return "\n".join(lines)
 
 
@@ -80,6 +112,20 @@ def separation_text(document: dict) -> str:
         below.setdefault(pair["better"], []).append(f"`{pair['worse']}`")
     groups = [f"`{a}` > {', '.join(b)}" for a, b in below.items()]
     return "Non-overlapping score CIs: " + ("; ".join(groups) if groups else "none") + "."
+
+
+def paired_text(document: dict) -> str:
+    """The pairs whose paired difference CI lies above 0, and those whose does not."""
+    pairs = document.get("paired")
+    if pairs is None:
+        return ""
+    split = [p for p in pairs if not p["separated"]]
+    lines = ["Paired differences (the score of the upper detector minus the lower one's on the "
+             "policies both ran on, policy seeds redrawn jointly for both, "
+             "`ioda.stats.paired`): every pair not listed here is "
+             "separated (CI above 0)" + (":" if split else "; all pairs are."), ""]
+    lines += [f"- `{p['better']}` - `{p['worse']}`: {_interval(p)}" for p in split]
+    return "\n".join(lines)
 
 
 def improvement_table(document: dict) -> str:
@@ -160,14 +206,20 @@ def method_text(document: dict) -> str:
     most = max((e["settings_counted"] for e in document["entries"]), default=0)
     missing = ", ".join(f"`{e['detector']}` {e['settings_counted']} of {most}"
                         for e in document["entries"] if e["settings_counted"] < most)
+    per_run = document.get("rescaled_per_run", False)
+    rescaled = ("every run's `{main}` is rescaled within its setting and policy seed, against "
+                "the detectors that ran on the same policy there: the worst one's run is 0 and "
+                "the best one's 1" if per_run else
+                "every run's `{main}` is rescaled so that the worst detector's mean there is 0 "
+                "and the best one's 1").format(main=main)
     return (
-        f"Ranked by the **score**: in each setting ({_where(document)}) every run's `{main}` "
-        "is rescaled so that the worst detector's mean there is 0 and the best one's 1"
-        f"{' (lower is better: the lowest mean is 1)' if lower else ''}, and the score is the "
-        "mean over settings of a detector's mean rescaled run: every setting weighs the same. "
-        "Its 95% CI is a stratified bootstrap (policy seeds redrawn within each setting; "
-        "Agarwal et al. 2021); a run is one policy seed in one setting, and a run can fall "
-        "below 0 or above 1. "
+        f"Ranked by the **score**: in each setting ({_where(document)}) {rescaled}"
+        f"{' (lower is better: the lowest is 1)' if lower else ''}, and the score is the "
+        "mean over settings of a detector's mean rescaled run: every setting weighs the same"
+        + (", and what a policy does to every detector alike (an easy or a hard policy) "
+           "cancels. " if per_run else ". ")
+        + "Its 95% CI is a stratified bootstrap (policy seeds redrawn within each setting; "
+        "Agarwal et al. 2021); a run is one policy seed in one setting. "
         + (f"Settings in which every detector has the same mean tell them nothing apart and "
            f"are left out: {left}. " if left else "")
         + (f"Not every detector ran in every setting: {missing}; a score is over the settings "
@@ -191,13 +243,19 @@ def render(document: dict[str, Any], heading: str = "##") -> str:
     labels = document["labels"]
     label = "outside" if "outside" in labels or not labels else labels[0]
     images = document.get("images", {})
+    matrix = len(document["entries"]) <= WIDEST
     lines = [f"{heading} Leaderboard: detectors under IODA", "", method_text(document), "",
              ranking_table(document), "", separation_text(document), "",
+             paired_text(document), "",
+             "The detectors against the per-step oracle labels, and the IQM of the raw "
+             f"`{main}` runs:", "", detection_table(document), "",
              f"Probability of improvement (Agarwal et al. 2021): the chance that a run of the "
              f"row's detector has a better `{main}` than a run of the column's in the same "
-             "setting (ties count half), averaged over the settings the score counts; bold: "
-             "its 95% stratified-bootstrap CI excludes 0.5. Every CI is in the JSON.", "",
-             improvement_table(document), ""]
+             "setting (ties count half), averaged over the settings the score counts"
+             + ("; bold: its 95% stratified-bootstrap CI excludes 0.5" if matrix else
+                ", for each detector against the next one down (every pair is in the picture "
+                "below)") + ". Every CI is in the JSON.", "",
+             improvement_table(document) if matrix else next_improvement_table(document), ""]
     if "improvement" in images:
         lines += [f"![probability of improvement]({images['improvement']})", ""]
     lines += ["Why each ranks where it does:", ""]

@@ -38,6 +38,7 @@ from ioda.core.episode import Episode
 from ioda.core.errors import IODAError
 from ioda.core.expectation import UserExpectation
 from ioda.core.inputs import load_history, require_file
+from ioda.core.lead_time import failure_step
 from ioda.core.partition import Partition
 from ioda.core.policy_files import load_sac_actor
 from ioda.core.task import Task, TaskSetup, Trial
@@ -150,6 +151,8 @@ class Nav2D(Task):
                                     "with (circular; expectation_deviation is independent)",
         "intervention_cost": "share of steps projected where the unaltered policy was right "
                              "(flagged and not oracle_wrong)",
+        "failure_step": "of an episode that did not succeed, its first step with oracle_wrong "
+                        "(-1: it succeeded); the failure that lead time counts back from",
         "oracle_outside": "per step: the robot is outside the workspace",
         "oracle_behaviour": "per step: the policy's y command at s and at its nearest state "
                             "of D differ by more than behaviour_tolerance",
@@ -231,6 +234,7 @@ class Nav2D(Task):
             "nn_expectation_deviation": _mean_deviation(setup.nn_expectation, episode),
             "intervention_cost": (float(np.mean(episode.ood & ~wrong)) if episode.steps
                                   else float("nan")),
+            "failure_step": failure_step(not episode.success, wrong),
             "trajectory": path,
             "subgoals": layout.subgoals,
             "goal": layout.goal,

@@ -136,6 +136,8 @@ class Pour(Task):
         "max_roll_deg": "the largest roll the cup reached, deg",
         "error": "the simulation's divergence message, if any",
         "tip": "which way the user tipped the cup (+1: mouth toward -y)",
+        "failure_step": "the first step after which a bead was lost (spilled: in neither the "
+                        "cup nor a bin), -1 if none; the failure that lead time counts back from",
     }
 
     def setup(self, cfg) -> PourSetup:
@@ -281,6 +283,7 @@ class Pour(Task):
             "max_roll_deg": float(np.abs(roll).max()),
             "error": episode.error,
             "tip": trial.user.tip,
+            "failure_step": _spill_step(episode),
         })
         if setup.history is not None:
             result.update(_imagined(setup.history, episode.index))
@@ -314,6 +317,14 @@ class Pour(Task):
         from ioda.tasks.pour.figures import report_figures
 
         return list(report_figures(frame, root, out_dir) or [])
+
+
+def _spill_step(episode: Episode) -> int:
+    """The first step after which more beads were lost than at the reset, -1 if none."""
+    from ioda.core.lead_time import first_true
+
+    lost = np.array([info["beads_lost"] for info in episode.infos], dtype=np.int64)
+    return first_true(lost[1:] > lost[0]) if len(lost) > 1 else -1
 
 
 def _imagined(history, index: np.ndarray, start_steps: int = 20) -> dict[str, float]:

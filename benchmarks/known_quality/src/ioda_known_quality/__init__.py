@@ -22,7 +22,8 @@ detectors learn nothing from D (pour's label reads D's largest roll), so they de
 ``baseline``: the conformance checks that states far from D score above D do not apply.
 
 Installing the package registers ``known100``, ``known95``, ``known90``, ``known80``
-and ``known70`` (the number is the default ``quality`` in percent); ioda itself never
+and ``known70`` (the number is the default ``quality`` in percent), and ``regional95`` ...
+``regional70``, the same with ``cell=0.25`` (errors in regions); ioda itself never
 registers them.
 """
 
@@ -39,7 +40,7 @@ from ioda.core.validation import as_states
 from ioda_known_quality.flips import draws
 from ioda_known_quality.labels import LABELS, resolve
 
-__all__ = ["LABELS", "KnownQuality", "draws"]
+__all__ = ["LABELS", "REGIONAL", "KnownQuality", "draws"]
 
 
 class KnownQuality(Detector):
@@ -101,19 +102,28 @@ class KnownQuality(Detector):
         return (truth ^ wrong).astype(np.float64)
 
 
-def _named(percent: int) -> type[KnownQuality]:
-    """A registered subclass whose default quality is ``percent`` / 100."""
+REGION = 0.25
+"""The cell size of the ``regional<q>`` detectors: errors over squares of 0.25 in every
+state coordinate (nav2d's robot moves about 0.05 a step, so a wrong cell lasts ~5 steps)."""
+
+
+def _named(percent: int, cell: float | None = None) -> type[KnownQuality]:
+    """A registered subclass whose default quality is ``percent`` / 100 (and ``cell``)."""
     quality = percent / 100
+    family = "known" if cell is None else "regional"
 
     def __init__(self, quality: float = quality, seed: int = 0, label: str = "auto",
-                 cell: float | None = None):
+                 cell: float | None = cell):
         KnownQuality.__init__(self, quality=quality, seed=seed, label=label, cell=cell)
 
-    doc = (f"The task's oracle label, agreeing on {percent}% of states by default "
+    where = ("each state on its own draw" if cell is None
+             else f"wrong over whole cells of {cell} (errors in regions)")
+    doc = (f"The task's oracle label, agreeing on {percent}% of states by default, {where} "
            "(see [KnownQuality][ioda_known_quality.KnownQuality]).")
-    cls = type(f"Known{percent}", (KnownQuality,), {
-        "name": f"known{percent}", "__init__": __init__, "__doc__": doc,
-        "__module__": __name__, "__qualname__": f"Known{percent}"})
+    name = f"{family.capitalize()}{percent}"
+    cls = type(name, (KnownQuality,), {
+        "name": f"{family}{percent}", "__init__": __init__, "__doc__": doc,
+        "__module__": __name__, "__qualname__": name})
     return cls
 
 
@@ -121,8 +131,12 @@ QUALITIES = (100, 95, 90, 80, 70)
 """The registered detectors' default qualities, in percent."""
 DETECTORS: tuple[type[KnownQuality], ...] = tuple(_named(q) for q in QUALITIES)
 Known100, Known95, Known90, Known80, Known70 = DETECTORS
+REGIONAL: tuple[type[KnownQuality], ...] = tuple(_named(q, REGION) for q in QUALITIES[1:])
+"""``regional95`` ... ``regional70``: the same qualities with errors in regions (at quality
+1 there are no errors, so ``known100`` stands for both families)."""
+Regional95, Regional90, Regional80, Regional70 = REGIONAL
 
 
 @hookimpl
 def register_detectors():
-    return list(DETECTORS)
+    return [*DETECTORS, *REGIONAL]

@@ -1,6 +1,8 @@
 # A SLURM cluster through Hydra's submitit launcher: one array job per sweep.
 #   ioda-bench +experiment=paper_nav2d hydra/launcher=slurm hydra.launcher.partition=cpu
 # Every field of submitit_slurm can be overridden; these are the ones ioda jobs care about.
+# Run against a real controller by tests/test_slurm.py on the single-node cluster that
+# tools/slurm/start.sh starts; docs/sweeps.md says how to point it at a real cluster.
 defaults:
   - submitit_slurm
 

@@ -12,6 +12,7 @@ defaults:
   - override /condition: ioda
   - override /metric: l1
   - override /search: kdtree
+  - override /hydra/launcher: joblib  # every core (hydra.launcher.n_jobs=1: one at a time)
 
 episodes: 20
 
