@@ -54,14 +54,18 @@ CORE_TESTS = ["tests/test_step.py", "tests/test_build.py", "tests/test_fitted_qu
               "tests/test_policy_files.py", "tests/test_hull_tree.py",
               "tests/test_public_plugins.py", "tests/test_entry_points.py", "tests/test_minari.py",
               "tests/test_detection.py", "tests/test_sklearn_compat.py",
-              "tests/test_plugin_contracts.py"]
+              "tests/test_plugin_contracts.py", "tests/test_properties_step.py",
+              "tests/test_properties_partition.py", "tests/test_properties_results.py",
+              "tests/reference/test_ref_searches.py"]
 PLUGIN_TESTS = ["tests/test_plugin_contracts.py", "tests/test_plugin_params.py",
                 "tests/test_fitted_quantities.py",
                 "tests/test_pyod_adapter.py", "tests/test_deep_svdd.py",
                 "tests/test_learned_metric.py", "tests/test_faiss.py", "tests/test_mahalanobis.py",
                 "tests/test_step.py", "tests/test_build.py", "tests/test_cache.py",
                 "tests/test_hull_tree.py", "tests/test_detector_kernels.py",
-                "tests/test_sklearn_compat.py", "tests/test_public_plugins.py"]
+                "tests/test_sklearn_compat.py", "tests/test_public_plugins.py",
+                "tests/reference/test_ref_detectors.py", "tests/reference/test_ref_metrics.py",
+                "tests/reference/test_ref_searches.py", "tests/test_properties_step.py"]
 STATS_TESTS = ["tests/test_stats.py", "tests/test_report.py"]
 
 # target: (files to mutate, tests that must kill their mutants, only mutants of these functions)

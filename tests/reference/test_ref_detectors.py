@@ -219,6 +219,22 @@ def test_deep_svdd_saved_and_loaded_scores_as_its_torch_forward_pass(history, qu
     np.testing.assert_array_equal(again.score(queries), det.score(queries))  # seeded
 
 
+def test_deep_svdd_center_is_the_mean_embedding_of_d_with_near_zero_coordinates_pushed(history):
+    """c: the mean embedding of D under the initial weights (an lr of 1e-12 keeps them), each
+    coordinate within eps = 0.1 of 0 moved to +-0.1 by its sign, every other one as it is."""
+    det = DeepSVDD(hidden_dims=(32, 8), epochs=1, lr=1e-12, seed=1).fit(history)
+    layers = []
+    for i, W in enumerate(det.weights_):
+        linear = torch.nn.Linear(*W.shape, bias=False).double()
+        linear.weight.data = torch.as_tensor(W.T.copy())
+        layers += [linear, torch.nn.LeakyReLU(0.1)] if i < len(det.weights_) - 1 else [linear]
+    with torch.no_grad():
+        mean = torch.nn.Sequential(*layers)(torch.as_tensor((history - det.mean_) / det.scale_)).mean(0)
+    expected = [m if abs(m) >= 0.1 else (0.1 if m >= 0 else -0.1) for m in mean.numpy()]
+    assert any(abs(m) >= 0.1 for m in mean.numpy())  # the data exercises both cases
+    np.testing.assert_allclose(det.center_, expected, rtol=1e-5, atol=1e-6)
+
+
 def test_deep_svdd_training_pulls_d_toward_the_center(history):
     """The objective falls, and D scores lower than far states under the trained weights."""
     det = DeepSVDD(hidden_dims=(16, 8), epochs=8, seed=0).fit(history)

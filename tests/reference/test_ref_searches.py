@@ -197,3 +197,20 @@ def test_exact_searches_on_scaled_and_shifted_states(search, params, c, b):
     dist, idx = s.query(Q * c + b, 2)
     full = cdist(Q * c + b, D * c + b, "cityblock")  # the shifted states, as float64 holds them
     check_answer(search, dist / c, idx, full / c, 2)
+
+
+class L3(Metric):
+    """The L3 norm of the states themselves: an embedding metric only brute force serves."""
+
+    name = "l3_test"
+    p = 3
+
+    def _embed(self, X):
+        return X
+
+
+def test_brute_serves_another_p_norm_as_cdist_does(data):
+    D, Q = data
+    s = ioda.create("search", "brute").fit(D, L3().fit(D))
+    for k in (1, 4):
+        check_answer("brute", *s.query(Q, k), cdist(Q, D, "minkowski", p=3), k)
