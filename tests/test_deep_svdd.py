@@ -67,3 +67,12 @@ def test_the_same_seed_gives_the_same_detector():
     np.testing.assert_array_equal(a.score(X), b.score(X))
     c = DeepSVDD(epochs=3, seed=5).fit(X)
     assert not np.allclose(a.score(X), c.score(X))
+
+
+def test_the_fit_shows_its_progress_when_asked_and_by_default_only_at_a_terminal(capsys):
+    states = np.random.default_rng(0).normal(size=(64, 3))
+    assert DeepSVDD().progress is None
+    DeepSVDD(epochs=2).fit(states)             # captured stderr is no terminal: no bar
+    assert "deep_svdd" not in capsys.readouterr().err
+    DeepSVDD(epochs=2, progress=True).fit(states)
+    assert "deep_svdd" in capsys.readouterr().err

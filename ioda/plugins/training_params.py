@@ -8,7 +8,8 @@ from ioda.core.validation import check_bool, check_float, check_int, check_seed
 
 
 def check_training_params(owner: Any, *, min_batch_size: int = 1) -> None:
-    """Check `owner`'s ``epochs``, ``batch_size``, ``lr``, ``weight_decay``, ``seed`` and ``progress``.
+    """Check `owner`'s ``epochs``, ``batch_size``, ``lr``, ``weight_decay``, ``seed`` and ``progress``
+    (a bool, or None: shown where stderr is a terminal).
 
     Args:
         owner: the plugin whose parameters these are.
@@ -23,4 +24,5 @@ def check_training_params(owner: Any, *, min_batch_size: int = 1) -> None:
     check_float("lr", owner.lr, low=0, low_open=True, owner=owner)
     check_float("weight_decay", owner.weight_decay, low=0, owner=owner)
     check_seed(owner.seed, owner=owner)
-    check_bool("progress", owner.progress, owner=owner)
+    if owner.progress is not None:  # None: a progress bar where stderr is a terminal
+        check_bool("progress", owner.progress, owner=owner)

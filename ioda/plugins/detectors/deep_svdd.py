@@ -47,7 +47,8 @@ class DeepSVDD(Detector):
         weight_decay: L2 penalty on the weights (the objective's regulariser).
         quantile: the threshold is this quantile of the scores on D.
         seed: seeds the initial weights and the batch order.
-        progress: show a progress bar while training.
+        progress: show a progress bar while training: True, False, or None (the default)
+            to show it when stderr is a terminal (a fit at the prompt), not in a log.
     """
 
     name: ClassVar[str] = "deep_svdd"
@@ -57,7 +58,7 @@ class DeepSVDD(Detector):
 
     def __init__(self, hidden_dims: tuple[int, ...] = (64, 32), epochs: int = 20,
                  batch_size: int = 256, lr: float = 1e-3, weight_decay: float = 1e-6,
-                 quantile: float = 0.99, seed: int = 0, progress: bool = False):
+                 quantile: float = 0.99, seed: int = 0, progress: bool | None = None):
         super().__init__(quantile=quantile)
         self.hidden_dims = hidden_dims
         self.epochs = epochs
@@ -106,7 +107,8 @@ class DeepSVDD(Detector):
             center[(center.abs() < eps) & (center >= 0)] = eps
         optimiser = torch.optim.Adam(net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
         self.losses_ = []
-        for _ in tqdm(range(self.epochs), desc="deep_svdd", disable=not self.progress):
+        quiet = None if self.progress is None else not self.progress  # None: a terminal only
+        for _ in tqdm(range(self.epochs), desc="deep_svdd", disable=quiet):
             order = torch.randperm(len(Z), generator=generator)
             total = 0.0
             for start in range(0, len(Z), self.batch_size):
