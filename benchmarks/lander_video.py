@@ -20,40 +20,15 @@ import argparse
 import time
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 from ioda.bench.compose import compose
 from ioda.bench.run import Run
 from ioda.core.controller import CONDITIONS
-from ioda.core.errors import IODAError
 from ioda.core.files import save_figure
-from ioda.core.video import save_video
+from ioda.core.video import Frames, save_video
 
 FPS = 50  # LunarLander's control rate
-
-
-class Frames(gym.Wrapper):
-    """Render every ``every``-th step of the wrapped lander env (and the reset)."""
-
-    def __init__(self, env, every: int = 4):
-        super().__init__(env)
-        if every < 1:
-            raise IODAError(f"every={every!r} must be a positive number of steps")
-        self.every, self.frames, self._k = every, [], 0
-        env.unwrapped.render_mode = "rgb_array"
-
-    def reset(self, **kwargs):
-        out = self.env.reset(**kwargs)
-        self.frames, self._k = [self.env.unwrapped.render()], 0
-        return out
-
-    def step(self, action):
-        out = self.env.step(action)
-        self._k += 1
-        if self._k % self.every == 0:
-            self.frames.append(self.env.unwrapped.render())
-        return out
 
 
 def timing(overrides: list[str], condition: str, trials: int) -> tuple[float, float]:
