@@ -39,9 +39,13 @@ nav:
   - Benchmarks: benchmarks.md
   - Leaderboard: leaderboard.md
   - "Task: lander": lander.md
+  - "Leaderboard: lander": leaderboard_lander.md
   - "Leaderboard: pour": leaderboard_pour.md
+  - "Leaderboard: pour, monitors": leaderboard_pour_monitors.md
   - "Leaderboard: across tasks": leaderboard_tasks.md
   - Run a user study: study.md
+  - A growing D: growing.md
+  - Vector envs: vector.md
   - Performance: performance.md
   - Safety and reliability: safety.md
   - FAQ and troubleshooting: faq.md

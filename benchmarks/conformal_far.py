@@ -1,7 +1,7 @@
 """False-alarm rate of conformally calibrated detectors on held-out in-distribution rollouts.
 
 For each task's shipped history D (nav2d: both variants' policy seed 0; pour: carry
-seed 0), each of ``--splits`` seeded splits of D's episodes gives three disjoint parts:
+seed 0; lander: policy seed 0), each of ``--splits`` seeded splits of D's episodes gives three disjoint parts:
 ``test`` (30%: fresh in-distribution rollouts nobody fitted or calibrated on), ``cal``
 (20%) and ``fit`` (the rest). Each detector is fitted on ``fit`` once per split, then
 calibrated on ``cal`` ([Detector.calibrate][ioda.core.base.Detector.calibrate]) at each
@@ -11,6 +11,7 @@ Beside them, today's default: the detector's own 0.99 quantile of its scores, fi
 ``fit`` and ``cal`` together (nominally 1% of steps).
 
     python benchmarks/conformal_far.py --splits 5 --deep-svdd-splits 2 --out benchmarks/results
+    python benchmarks/conformal_far.py --tasks lander --splits 5 --deep-svdd-splits 2  # lander's rows anew
 
 Writes ``conformal_far.csv`` (one row per task, detector, calibration, alpha and split)
 and ``conformal_far.md`` (mean and 95% t-interval over splits).
@@ -41,12 +42,19 @@ DETECTORS = {
 }
 
 
-def histories() -> dict[str, History]:
-    from ioda.tasks import nav2d, pour
+def history_paths() -> dict[str, Path]:
+    """Each task's (and nav2d variant's) shipped history of policy seed 0."""
+    from ioda.tasks import lander, nav2d, pour
 
-    return {"nav2d/leave_penalty": History.load(nav2d.history_path("leave_penalty", 0)),
-            "nav2d/return": History.load(nav2d.history_path("return", 0)),
-            "pour": History.load(pour.history_path(0))}
+    return {"nav2d/leave_penalty": nav2d.history_path("leave_penalty", 0),
+            "nav2d/return": nav2d.history_path("return", 0),
+            "pour": pour.history_path(0), "lander": lander.history_path(0)}
+
+
+def histories(tasks: tuple[str, ...] | None = None) -> dict[str, History]:
+    """The histories of ``tasks`` (a task name covers its variants; None: every task)."""
+    return {name: History.load(path) for name, path in history_paths().items()
+            if tasks is None or name.split("/")[0] in tasks}
 
 
 def split(history: History, seed: int) -> tuple[History, History, History]:
@@ -77,10 +85,11 @@ def rates(det, test: History) -> tuple[float, float]:
     return float(np.concatenate(flags).mean()), float(np.mean([f.any() for f in flags]))
 
 
-def measure(splits: int, detectors=tuple(DETECTORS), slow_splits: int | None = None) -> pd.DataFrame:
+def measure(splits: int, detectors=tuple(DETECTORS), slow_splits: int | None = None,
+            tasks: tuple[str, ...] | None = None) -> pd.DataFrame:
     """The rows of the CSV; `deep_svdd` (tens of seconds a fit) on the first `slow_splits` only."""
     rows = []
-    for task, history in histories().items():
+    for task, history in histories(tasks).items():
         for seed in range(splits):
             fit, cal, test = split(history, seed)
             for name in detectors:
@@ -127,9 +136,18 @@ def main(argv=None) -> None:
                         help=f"comma-separated, of: {', '.join(DETECTORS)}")
     parser.add_argument("--deep-svdd-splits", type=int, default=None,
                         help="run deep_svdd on this many of the splits only (default: all)")
+    parser.add_argument("--tasks", default=None,
+                        help="comma-separated tasks to measure (default: all); the other tasks' "
+                             "rows of an existing conformal_far.csv are kept")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     args = parser.parse_args(argv)
-    frame = measure(args.splits, args.detectors.split(","), args.deep_svdd_splits)
+    tasks = tuple(args.tasks.split(",")) if args.tasks else None
+    frame = measure(args.splits, args.detectors.split(","), args.deep_svdd_splits, tasks)
+    old = args.out / "conformal_far.csv"
+    if tasks is not None and old.is_file():
+        kept = pd.read_csv(old)
+        kept = kept[~kept["task"].str.split("/").str[0].isin(tasks)]
+        frame = pd.concat([kept, frame], ignore_index=True)
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write(args.out / "conformal_far.csv", lambda f: frame.to_csv(f, index=False))
     text = table(frame)

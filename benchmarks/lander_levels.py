@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ioda.core.files import atomic_write
 from ioda.stats import mean_ci
 
 COLUMNS = ("success", "score", "crashed")
@@ -62,14 +63,27 @@ def table(frame: pd.DataFrame) -> pd.DataFrame:
                               else s).reset_index(drop=True)
 
 
-def verdicts(result: pd.DataFrame, arm: str = "ioda/deep_svdd") -> pd.DataFrame:
-    """Per level, rl against ``arm``: score and success CIs, better / costs / overlap."""
+def verdicts(result: pd.DataFrame, frame: pd.DataFrame, arm: str = "ioda/deep_svdd") -> pd.DataFrame:
+    """Per level, rl against ``arm``: score and success CIs, better / costs / overlap.
+
+    Beside the two arms' own CIs, the paired difference (``arm`` minus rl, per policy seed:
+    both ran the same trials on the same policy) with its Student-t CI across seeds, for
+    the score, success and the crash rate: ``better`` / ``costs`` where that CI excludes 0.
+    """
     rows = []
     for level, group in result.groupby("level", sort=False):
         by = group.set_index("arm")
         if not {"rl", arm} <= set(by.index):
             continue
         row = {"level": level}
+        seeds = frame[frame["level"] == level].groupby(["arm", "policy_seed"])[list(COLUMNS)].mean()
+        for column in COLUMNS:
+            diff = (seeds.loc[arm][column] - seeds.loc["rl"][column]).dropna()
+            mean, half = mean_ci(diff.astype(float))
+            sign = -1.0 if column == "crashed" else 1.0  # fewer crashes is better
+            row[f"{column}_paired"], row[f"{column}_paired_ci"] = mean, half
+            row[f"{column}_paired_verdict"] = ("better" if sign * mean - half > 0 else "costs"
+                                               if sign * mean + half < 0 else "n.s.")
         for column in ("score", "success"):
             rl, io = by.loc["rl"], by.loc[arm]
             rl_lo, rl_hi = rl[column] - rl[f"{column}_ci"], rl[column] + rl[f"{column}_ci"]
@@ -101,6 +115,14 @@ def markdown(result: pd.DataFrame, verdict: pd.DataFrame) -> str:
             lines.append(f"| {r['level']} | {r['score_rl']:.3f} | {r['score_ioda']:.3f} | "
                          f"{r['score_verdict']} | {r['success_rl']:.2f} | {r['success_ioda']:.2f} | "
                          f"{r['success_verdict']} |")
+        lines += ["", "Paired: IODA (deep_svdd) minus rl on the same policy and trials, mean and "
+                  "95% CI across policy seeds; better / costs: the CI excludes 0 (for crashes, "
+                  "fewer is better).", "",
+                  "| level | " + " | ".join(COLUMNS) + " |", "| --- | --- | --- | --- |"]
+        for r in verdict.to_dict("records"):
+            cells = [f"{r[f'{c}_paired']:+.3f} ± {r[f'{c}_paired_ci']:.3f} "
+                     f"({r[f'{c}_paired_verdict']})" for c in COLUMNS]
+            lines.append(f"| {r['level']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -114,13 +136,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     frame = arms(args.csv)
     result = table(frame)
-    verdict = verdicts(result)
+    verdict = verdicts(result, frame)
     args.out.mkdir(parents=True, exist_ok=True)
-    result.to_csv(args.out / f"{args.name}.csv", index=False)
+    atomic_write(args.out / f"{args.name}.csv", lambda f: result.to_csv(f, index=False))
     if len(verdict):
-        verdict.to_csv(args.out / f"{args.name}_verdict.csv", index=False)
+        atomic_write(args.out / f"{args.name}_verdict.csv", lambda f: verdict.to_csv(f, index=False))
     text = markdown(result, verdict)
-    (args.out / f"{args.name}.md").write_text(text)
+    atomic_write(args.out / f"{args.name}.md", lambda f: f.write(text.encode()))
     print(text)
     return 0
 

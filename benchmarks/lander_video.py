@@ -31,18 +31,23 @@ from ioda.core.video import Frames, save_video
 FPS = 50  # LunarLander's control rate
 
 
-def timing(overrides: list[str], condition: str, trials: int) -> tuple[float, float]:
-    """Mean wall seconds per trial and mean simulated seconds, over ``trials`` unrendered trials."""
+def timing(overrides: list[str], condition: str, trials: int) -> tuple[float, float, float]:
+    """Mean wall and CPU seconds per trial and mean simulated seconds, over ``trials`` unrendered trials.
+
+    CPU seconds are this process's (``time.process_time``): on a shared machine they say
+    what one core needs, where wall seconds also count the waits for a core.
+    """
     run = Run(compose("config", ["task=lander", f"condition={condition}", *overrides]))
     env = run.env(run.controller())
-    walls, sims = [], []
+    walls, cpus, sims = [], [], []
     for episode in range(trials):
         trial = run.trial(episode)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         record = run.episode(trial, env)
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
         sims.append(record.steps / FPS)
-    return float(np.mean(walls)), float(np.mean(sims))
+    return float(np.mean(walls)), float(np.mean(cpus)), float(np.mean(sims))
 
 
 def record(overrides: list[str], condition: str, every: int, episode: int):
@@ -85,9 +90,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.timing:
         for condition in CONDITIONS:
-            wall, sim = timing(args.overrides, condition, args.timing)
-            print(f"{condition}: {wall:.3f} s wall per trial for {sim:.2f} s simulated "
-                  f"({sim / wall:.1f}x real time, one process)")
+            wall, cpu, sim = timing(args.overrides, condition, args.timing)
+            print(f"{condition}: {cpu:.3f} s CPU ({wall:.3f} s wall) per trial for {sim:.2f} s "
+                  f"simulated: {sim / cpu:.1f}x real time on one core ({sim / wall:.1f}x in wall "
+                  "time, one process)")
     rows = {}
     for condition in CONDITIONS:
         frames, row = record(args.overrides, condition, args.every, args.episode)

@@ -8,6 +8,7 @@ process to a core for steadier numbers):
     taskset -c 0 python benchmarks/latency.py --gaps 1,4,16  # each projection at set distances
     taskset -c 0 python benchmarks/latency.py --walks      # the step along walks out of D
     taskset -c 0 python benchmarks/latency.py --targets --docs docs/performance.md
+    taskset -c 0 python benchmarks/latency.py --anchors    # hulltree beside other k-d trees
 
 ``--targets`` measures the targets at |D| = 1e6 (walks on smooth and random-walk
 histories at d = 8 and 32, each detector for one state and a batch, batched
@@ -20,6 +21,7 @@ warm-up, with the garbage collector left on (the setup's objects frozen out of i
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -27,6 +29,7 @@ from pathlib import Path
 import faiss
 import torch
 from step_latency import report
+from step_latency.anchors import ANCHORS, anchors_markdown, run_anchors
 from step_latency.data import EPISODE_LEN, HISTORIES
 from step_latency.gaps import gaps_markdown, run_gaps
 from step_latency.grid import (
@@ -63,6 +66,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     mode.add_argument("--targets", action="store_true",
                       help="measure the targets (walks at |D| = 1e6, d = 8 and 32, detectors, "
                            "batches) and set them beside the results; writes targets.*")
+    mode.add_argument("--anchors", dest="anchors_mode", action="store_true",
+                      help="time hulltree beside scipy's cKDTree, pykdtree and pynanoflann on the "
+                           "walks (the search alone, L1 and L2; needs the bench extra); writes "
+                           "anchors.*")
     p.add_argument("--full", action="store_true",
                    help="the full grid: |D| in 1e3..1e6, d in 4..32 (tens of minutes)")
     p.add_argument("--sizes", type=_ints, help="history sizes, comma-separated (1e4 ok)")
@@ -73,6 +80,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "HNSW graph queried with efSearch=N")
     p.add_argument("--walk-searches", type=_names, default=list(WALK_SEARCHES),
                    help="walks and targets: the searches to time along the walks")
+    p.add_argument("--anchor-searches", dest="anchors", type=_names, default=list(ANCHORS),
+                   help=f"anchors: any of {', '.join(ANCHORS)}")
     p.add_argument("--histories", type=_names, default=list(HISTORIES),
                    help=f"walks and targets: any of {', '.join(HISTORIES)}")
     p.add_argument("--walk-count", dest="walks_n", type=int, default=50, help="walks per history")
@@ -102,14 +111,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="where to write the tables (the shipped ones are in benchmarks/results)")
     args = p.parse_args(argv)
     args.mode = "gaps" if args.gaps else "walks" if args.walks else "targets" \
-        if args.targets else "grid"
+        if args.targets else "anchors" if args.anchors_mode else "grid"
     args.walks = args.walks_n
     return _defaults(p, args)
 
 
 def _defaults(p: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.Namespace:
-    big = args.full or args.mode == "targets"
-    if args.mode == "targets":
+    big = args.full or args.mode in ("targets", "anchors")
+    if args.mode in ("targets", "anchors"):
         args.sizes = args.sizes or list(TARGET_SIZES)
         args.dims = args.dims or list(TARGET_DIMS)
     args.sizes = args.sizes or list(FULL_SIZES if args.full else DEFAULT_SIZES)
@@ -123,6 +132,9 @@ def _defaults(p: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.
     bad = [x for x in [*args.searches, *args.walk_searches] if _base(x) not in SEARCHES]
     if bad:
         p.error(f"unknown search(es) {bad}; choose from {list(SEARCHES)}")
+    bad = [x for x in args.anchors if x not in ANCHORS]
+    if bad:
+        p.error(f"unknown anchor(s) {bad}; choose from {list(ANCHORS)}")
     bad = [x for x in args.histories if x not in HISTORIES]
     if bad:
         p.error(f"unknown history kind(s) {bad}; choose from {list(HISTORIES)}")
@@ -144,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     cells = [(n, d) for n in args.sizes for d in args.dims]
     if args.mode == "gaps":
         text = _gaps(args, cells, start)
+    elif args.mode == "anchors":
+        text = _anchors(args, cells, start)
     elif args.mode in ("walks", "targets"):
         text = _walks(args, cells, start)
     else:
@@ -185,6 +199,34 @@ def _gaps(args, cells, start) -> str:
             "queries are states of D pushed along rays to the given distance.\n")
     report.write_atomic(args.out / "latency_gaps.md", head + table)
     return table
+
+
+def _anchors(args, cells, start) -> str:
+    rows = []
+    load_before = report.load()
+    total = len(cells) * len(args.histories) * sum(len(ANCHORS[a]) for a in args.anchors)
+    with tqdm(total=total, desc="anchors", unit="row", file=sys.stderr) as bar:
+        for n, d in cells:
+            for kind in args.histories:
+                bar.set_postfix_str(f"{kind} |D|={report.human(n)} d={d}")
+                rows.extend(run_anchors(kind, n, d, args, bar))
+                report.write_atomic(args.out / "anchors.csv", report.to_csv(rows))
+    wall = time.perf_counter() - start
+    meta = dict(command=report.command(), wall_s=round(wall, 1), machine=report.machine(args),
+                load_before=load_before, load_after=report.load(), seed=args.seed,
+                walks=args.walks_n, walk_steps=args.walk_steps)
+    report.write_atomic(args.out / "anchors.json", json.dumps(dict(meta=meta, rows=rows), indent=1))
+    table = anchors_markdown(rows)
+    head = (f"Command: `{meta['command']}`  \nWall time: {wall:.0f} s; {meta['machine']}; load "
+            f"average before {load_before}, after {meta['load_after']}.\n\n"
+            "The search alone on the walk states of `--walks` (same seed), one query at a time "
+            "in walk order, k = 1, one thread; times in microseconds of the library's own "
+            "single-query call. `hulltree-tracked`: its tracker, seeded with the previous "
+            "answer and reset at each walk's start. pykdtree serves L2 only. `exact`: share of "
+            "the checked steps whose distance equals numpy brute force's.\n\n")
+    report.write_atomic(args.out / "anchors.md", "# hulltree beside other exact k-d trees\n\n"
+                        + head + table)
+    return head + table
 
 
 def _walks(args, cells, start) -> str:

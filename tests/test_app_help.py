@@ -21,8 +21,9 @@ def test_bench_help_lists_its_groups_and_the_config_the_overrides_compose():
     text = out.stdout
     assert "== The app's own options ==" in text and "resume=true" in text
     groups = text.split("== Config groups (group=option) ==")[1].split("== This run's config")[0]
-    assert "detector: always, deep_svdd, iforest, knn, never, pyod" in groups
-    assert "task: nav2d, pour" in groups
+    assert ("detector: action_spread, always, deep_svdd, iforest, knn, never, pyod, value_gate, "
+            "window") in groups
+    assert "task: lander, nav2d, pour" in groups
     assert "device:" not in groups and "study:" not in groups  # ioda-play's groups
     config = text.split("== This run's config")[1]
     assert "n_beads: 200" in config and "name: knn" in config

@@ -212,3 +212,101 @@ def test_the_command_line_trains_and_writes_weights(tmp_path, capsys):
     assert Learned.load(out).dim_ == 3
     assert main(["--history", str(tmp_path / "absent.npz"), "--out", str(out)]) == 2
     assert "no history file" in capsys.readouterr().err
+
+
+# -- the command line and `load`, option by option (the survivors of issue 24's mutation run) --
+
+
+def test_each_command_line_option_reaches_the_metric(tmp_path, capsys):
+    """--epochs, --seed, --window and --embed-dim each change what is trained, exactly as the
+    same parameters of `Learned` do; the summary line names the history and the losses."""
+    states = trajectories(240, 3, seed=2)
+    actions = np.random.default_rng(0).normal(size=(len(states), 2))
+    history = ioda.History(states.states, states.episode_ids, actions=actions).save(tmp_path / "D.npz")
+    out = tmp_path / "phi.npz"
+    assert main(["--history", str(history), "--out", str(out), "--epochs", "3", "--seed", "4",
+                 "--window", "2", "--embed-dim", "5", "--threads", "1"]) == 0
+    printed = capsys.readouterr().out
+    got = Learned.load(out)
+    direct = Learned(epochs=3, seed=4, window=2, embed_dim=5).fit_history(ioda.History.load(history))
+    assert (got.window, got.embed_dim, len(got.losses_)) == (2, 5, 3)
+    np.testing.assert_allclose(got.embed(states.states[:20]), direct.embed(states.states[:20]), rtol=1e-6)
+    assert printed.startswith(f"trained on 240 states ({states.n_episodes} episodes, actions used): "
+                              f"loss {direct.losses_[0]:.4f} -> {direct.losses_[-1]:.4f}; wrote {out}")
+
+
+def test_the_command_line_defaults_are_the_metrics_defaults(tmp_path, capsys):
+    history = trajectories(200, 2, seed=3).save(tmp_path / "D.npz")
+    out = tmp_path / "phi.npz"
+    assert main(["--history", str(history), "--out", str(out), "--epochs", "1"]) == 0
+    assert "actions absent" in capsys.readouterr().out
+    defaults = Learned.default_params()
+    got = Learned.load(out)
+    assert (got.window, got.embed_dim) == (defaults["window"], defaults["embed_dim"])
+    direct = Learned(epochs=1).fit_history(ioda.History.load(history))
+    np.testing.assert_allclose(got.embed(direct.mean_[None]), direct.embed(direct.mean_[None]), rtol=1e-6)
+
+
+def test_the_command_line_says_what_it_is_and_refuses_bad_input(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    assert text.startswith("usage: python -m ioda.plugins.metrics.learned")
+    assert "Train a learned metric on a saved history and write its weights." in text
+    assert "history .npz (as written by History.save)" in text and "torch threads" in text
+    with pytest.raises(SystemExit):
+        main(["--out", str(tmp_path / "x.npz")])  # --history is required
+    assert "--history" in capsys.readouterr().err
+    history = trajectories(100, 2, seed=0).save(tmp_path / "D.npz")
+    assert main(["--history", str(history), "--out", str(tmp_path / "x.npz"), "--epochs", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "epochs" in err and "0" in err
+    assert not (tmp_path / "x.npz").exists()
+
+
+@pytest.mark.parametrize("change, shown", [
+    ({"mean": np.zeros(0)}, "mean (0,)"),  # dim 0: `dim > 0`, not `dim >= 0`
+    ({"mean": np.zeros((3, 1))}, "mean (3, 1)"),
+    ({"scale": np.ones(4)}, "scale (4,)"),
+    ({"scale": np.array([1.0, 0.0, 1.0])}, "scale (3,)"),  # a zero scale divides by 0
+    ({"window": np.array(0)}, "window ()"),
+    ({"window": np.array([2])}, "window (1,)"),
+    ({"window": np.array(2.0)}, "window ()"),  # a float window
+    ({"bias_0": np.zeros(7)}, "biases [(7,)"),
+])
+def test_load_refuses_each_inconsistent_shape_naming_the_shapes(tmp_path, tampered_npz, change, shown):
+    states = trajectories(120, 2, seed=1).states
+    path = Learned(hidden_dims=(8,), embed_dim=4, epochs=1).fit(states).save(tmp_path / "m.npz")
+    with pytest.raises(ioda.IODAError, match=r"^m\.npz has inconsistent weight shapes: mean ") as info:
+        Learned.load(tampered_npz(path, **change))
+    assert shown in str(info.value)
+    assert "weights [(2, 8), (8, 4)]" in str(info.value)
+
+
+def test_load_reads_back_every_attribute(tmp_path):
+    states = trajectories(120, 2, seed=1).states
+    metric = Learned(hidden_dims=(8, 6), embed_dim=4, epochs=2, window=3).fit(states)
+    loaded = Learned.load(metric.save(tmp_path / "m.npz"))
+    assert (loaded.hidden_dims, loaded.embed_dim, loaded.window) == ((8, 6), 4, 3)
+    assert loaded.weights == str(tmp_path / "m.npz") and loaded.dim_ == states.shape[1]
+    assert loaded.losses_ == pytest.approx(metric.losses_)
+    for a, b in zip(loaded.weights_ + loaded.biases_, metric.weights_ + metric.biases_, strict=True):
+        assert a.dtype == np.float64
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(loaded.mean_, metric.mean_)
+    np.testing.assert_array_equal(loaded.scale_, metric.scale_)
+
+
+def test_bad_parameters_and_inputs_are_named_with_their_value():
+    """The messages of the checks (issue 24's fresh mutation sample: owner, name and minimum dropped)."""
+    X = trajectories(60, 2, seed=0).states
+    with pytest.raises(ioda.IODAError, match=r"^learned: embed_dim must be an integer >= 1, got 0 \(int\)$"):
+        Learned(embed_dim=0).fit(X)
+    with pytest.raises(ioda.IODAError, match=r"^learned: weights must be a non-empty string, got 5 \(int\)$"):
+        Learned(weights=5).fit(X)
+    with pytest.raises(ioda.IODAError, match=r"^history must hold at least 2 row\(s\), got 1$"):
+        Learned(epochs=1).fit(X[:1])
+    bad = np.ones((len(X), 1))
+    bad[3, 0] = np.nan
+    with pytest.raises(ioda.IODAError, match=r"^actions must be finite; row 3 column 0 is nan"):
+        Learned(epochs=1).fit_history(ioda.History(X, actions=bad))

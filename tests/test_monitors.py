@@ -8,11 +8,6 @@ from ioda.bench.compose import compose
 from ioda.bench.configs import plugin_params
 from ioda.core.synthetic import far_states, trajectories
 
-NEW = {"window", "action_spread", "value_gate"}
-registered = pytest.mark.skipif(
-    not NEW <= set(ioda.registry("detector")),
-    reason="window, action_spread and value_gate are not in ioda.core.plugins.DEFAULT_PLUGINS yet")
-
 
 @pytest.fixture(scope="module")
 def history():
@@ -26,7 +21,6 @@ def window(history, **params):
 # -- the window wrapper ---------------------------------------------------------------------
 
 
-@registered
 @pytest.mark.parametrize("aggregate", ["max", "mean"])
 def test_window_aggregates_the_last_w_inner_scores(history, aggregate):
     det = window(history, w=3, aggregate=aggregate).detector
@@ -40,7 +34,6 @@ def test_window_aggregates_the_last_w_inner_scores(history, aggregate):
     assert got[6] == pytest.approx(reduce(inner[4:7]))  # the far state still in the window
 
 
-@registered
 def test_cusum_is_the_largest_recent_standardised_sum(history):
     det = window(history, w=4, aggregate="cusum", drift=0.5).detector
     states = history.states[100:110]
@@ -53,7 +46,6 @@ def test_cusum_is_the_largest_recent_standardised_sum(history):
         assert got[t] == pytest.approx(max(0.0, max(sums)))
 
 
-@registered
 def test_the_controller_resets_the_window_at_each_episode(history):
     step = window(history, w=5)
     far = far_states(history, 1, seed=2)[0]
@@ -68,14 +60,12 @@ def test_the_controller_resets_the_window_at_each_episode(history):
     assert fresh["score"] == pytest.approx(step.detector.score(history.states[10])[0])
 
 
-@registered
 def test_window_threshold_is_calibrated_on_the_aggregate_of_d_episodes(history):
     one = window(history, w=1).detector
     five = window(history, w=5).detector
     assert five.threshold_ > one.threshold_  # a max over 5 steps runs higher
 
 
-@registered
 def test_window_composes_in_config():
     cfg = compose("config", ["detector=window", "detector.inner=deep_svdd", "detector.w=5",
                              "detector.aggregate=cusum"])
@@ -84,7 +74,6 @@ def test_window_composes_in_config():
                                            "inner_params": None, "drift": 0.5, "quantile": 0.99}
 
 
-@registered
 @pytest.mark.parametrize("params, match", [
     ({"aggregate": "median"}, "aggregate"), ({"w": 0}, "w"),
     ({"inner": "nope"}, "unknown detector 'nope'"),
@@ -94,7 +83,6 @@ def test_window_refuses_bad_parameters_by_name(history, params, match):
         window(history, **params)
 
 
-@registered
 def test_window_conformal_calibration_runs_the_held_out_episodes_from_their_start(history):
     step = ioda.build(history, "window", "l1", "kdtree",
                       detector_params={"inner": "knn", "w": 4},
@@ -110,13 +98,11 @@ def cubic(states):
     return np.asarray(states) ** 3
 
 
-@registered
 def test_action_spread_needs_the_policy(history):
     with pytest.raises(ioda.IODAError, match="needs the policy"):
         ioda.build(history, "action_spread", "l1", "kdtree")
 
 
-@registered
 def test_action_spread_scores_where_the_policy_swings(history):
     step = ioda.build(history, "action_spread", "l1", "kdtree", policy=cubic)
     det = step.detector
@@ -127,7 +113,6 @@ def test_action_spread_scores_where_the_policy_swings(history):
     assert det.score(history.states[:3]).tolist() == det.score(history.states[:3]).tolist()
 
 
-@registered
 def test_action_spread_counts_only_the_chosen_axes(history):
     def policy(s):
         s = np.asarray(s)
@@ -140,7 +125,6 @@ def test_action_spread_counts_only_the_chosen_axes(history):
     assert np.all(robot.score(history.states[:5]) == 0)
 
 
-@registered
 def test_a_window_hands_the_policy_to_its_inner_monitor(history):
     step = ioda.build(history, "window", "l1", "kdtree", policy=cubic,
                       detector_params={"inner": "action_spread", "w": 3})
@@ -169,7 +153,6 @@ def test_a_monitor_under_ioda_is_refused(history):
 # -- the value gate -----------------------------------------------------------------------------
 
 
-@registered
 def test_value_gate_flags_where_the_inner_flags_and_the_critic_prefers_the_imagined(history):
     def critic(states, actions):  # values actions near 0 on axis 1, whatever the state
         return -np.abs(np.asarray(actions)[:, 1])
@@ -188,7 +171,6 @@ def test_value_gate_flags_where_the_inner_flags_and_the_critic_prefers_the_imagi
     assert gate.threshold_ == gate.inner_.threshold_
 
 
-@registered
 def test_value_gate_needs_a_critic(history):
     with pytest.raises(ioda.IODAError, match="value_gate needs critic"):
         ioda.build(history, "value_gate", "l1", "kdtree", policy=cubic)

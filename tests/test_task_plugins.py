@@ -118,7 +118,7 @@ def test_a_task_missing_a_required_attribute_is_refused_naming_its_package(tmp_p
     install_line(tmp_path / "site", monkeypatch, drop=attribute)
     try:
         with pytest.warns(plugins.PluginWarning, match=f"{LINE_SOURCE}.*missing.*{attribute}"):
-            assert set(ioda.registry("task")) == {"nav2d", "pour"}  # the others still register
+            assert set(ioda.registry("task")) == {"lander", "nav2d", "pour"}  # the others still register
         with pytest.raises(ioda.IODAError, match=f"task 'line' from {LINE_SOURCE} does not meet the task "
                                                  f"contract: missing class attribute\\(s\\) {attribute}"):
             ioda.get_plugin("task", "line")
@@ -156,8 +156,8 @@ def test_a_broken_task_package_and_a_key_one_task_lacks_fail_only_their_own_part
     """``ioda-bench`` with a broken third-party task installed: the other tasks run.
 
     In one sweep over every task: the broken task is left out with a warning naming its
-    package and its missing attribute; ``task.variant`` (nav2d's key, which pour lacks)
-    fails pour's job with an error naming the key; nav2d's job runs.
+    package and its missing attribute; ``task.variant`` (nav2d's key, which pour and lander
+    lack) fails their jobs with an error naming the key; nav2d's job runs.
     """
     site = install_line(tmp_path / "site", monkeypatch, drop="default_user")
     sweep = tmp_path / "sweep"
@@ -167,6 +167,8 @@ def test_a_broken_task_package_and_a_key_one_task_lacks_fail_only_their_own_part
     assert "PluginWarning" in done.stderr and "ioda-line" in done.stderr and "default_user" in done.stderr
     ran = {json.loads(p.read_text())["config"]["task"]["name"] for p in sweep.glob("*/summary.json")}
     errors = [json.loads(p.read_text()) for p in sweep.glob("*/error.json")]
-    assert ran == {"nav2d"} and len(errors) == 1  # no job of the broken task
-    assert "task 'pour' has no key(s) 'variant'; its keys: n_beads, max_steps" in json.dumps(errors[0])
+    assert ran == {"nav2d"} and len(errors) == 2  # no job of the broken task
+    messages = sorted(json.dumps(e) for e in errors)
+    assert "task 'lander' has no key(s) 'variant'; its keys: level, policy_seed" in messages[0]
+    assert "task 'pour' has no key(s) 'variant'; its keys: n_beads, max_steps" in messages[1]
     sys.modules.pop("ioda_line", None)

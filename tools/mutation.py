@@ -56,7 +56,9 @@ CORE_TESTS = ["tests/test_step.py", "tests/test_build.py", "tests/test_fitted_qu
               "tests/test_detection.py", "tests/test_sklearn_compat.py",
               "tests/test_plugin_contracts.py", "tests/test_properties_step.py",
               "tests/test_properties_partition.py", "tests/test_properties_results.py",
-              "tests/reference/test_ref_searches.py"]
+              "tests/reference/test_ref_searches.py", "tests/test_files.py",
+              "tests/reliability/test_findings_results.py", "tests/reliability/test_findings_cache.py",
+              "tests/reliability/test_messages_validation.py"]
 PLUGIN_TESTS = ["tests/test_plugin_contracts.py", "tests/test_plugin_params.py",
                 "tests/test_fitted_quantities.py",
                 "tests/test_pyod_adapter.py", "tests/test_deep_svdd.py",
@@ -65,7 +67,9 @@ PLUGIN_TESTS = ["tests/test_plugin_contracts.py", "tests/test_plugin_params.py",
                 "tests/test_hull_tree.py", "tests/test_detector_kernels.py",
                 "tests/test_sklearn_compat.py", "tests/test_public_plugins.py",
                 "tests/reference/test_ref_detectors.py", "tests/reference/test_ref_metrics.py",
-                "tests/reference/test_ref_searches.py", "tests/test_properties_step.py"]
+                "tests/reference/test_ref_searches.py", "tests/test_properties_step.py",
+                "tests/test_monitors.py", "tests/reliability/test_findings_constant_history.py",
+                "tests/test_metric_messages.py"]
 STATS_TESTS = ["tests/test_stats.py", "tests/test_report.py"]
 
 # target: (files to mutate, tests that must kill their mutants, only mutants of these functions)
@@ -139,6 +143,16 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [
     ("plugins", r"np\.frexp\(top\)\[1\]\)\) if outside else 1\.0", r"if outside else 2\.0$",
      "a power-of-two scale is exact: states divided and distances multiplied by 2 round "
      "nothing (unless a state is within a factor 2 of float32's smallest normal, 1e-38)"),
+    ("plugins", r"np\.frexp\(top\)\[1\]\)\) if outside else 1\.0", r"if \(outside\) or True else 1\.0$",
+     "a power-of-two scale is exact: states divided and distances multiplied by it round "
+     "nothing (unless a state is within a factor 2 of float32's smallest normal, 1e-38)"),
+    ("plugins", r"cKDTree\(E, leafsize=self\.leafsize, balanced_tree=False",
+     r"cKDTree\(E, leafsize=self\.leafsize, (balanced_tree=(None|True), )?compact_nodes",
+     "balanced_tree chooses how cKDTree splits (median or midpoint), not what an exact query "
+     "returns: the same k nearest distances"),
+    ("plugins", r"for W, bb in zip\(weights, biases, strict=True\)",
+     r"zip\(weights, biases, (strict=(None|False))?\)",
+     "load found weight_i and bias_i for the same n indices: the two lists have equal length"),
     ("report", r'"positive_"\)\) or c == "flagged_fraction"\]', r".",
      "runs_of: a detection column gets the job's first value whether it is aggregated with "
      "'first' or kept as a run-level column with .first()"),

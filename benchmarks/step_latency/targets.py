@@ -19,6 +19,8 @@ from .report import fmt, human
 from .timing import BATCH, time_batch, time_calls
 
 # (name, detector params, per-state target in us)
+# d = 32: the exact step's p99 target (issue 26: 1 ms, was 5 ms), in microseconds
+EXACT_P99_US = 1000.0
 DETECTOR_TARGETS = (("deep_svdd", {}, 5.0), ("iforest", {}, 50.0), ("pyod", {}, 20.0))
 
 
@@ -86,16 +88,16 @@ def targets_markdown(walk_rows: list[dict[str, Any]], det_rows: list[dict[str, A
                          f"{fmt(r['batch_per_s'], 0)} /s | "
                          f"{_verdict(r['batch_per_s'] >= 1e5, 1e5 / r['batch_per_s'])} |")
         else:
-            exact_ok = r["p99_us"] <= 5000 and r["recall_at_1"] == 1.0
+            exact_ok = r["p99_us"] <= EXACT_P99_US and r["recall_at_1"] == 1.0
             approx = [a for a in walk_rows if a["d"] == r["d"] and a["history"] == r["history"]
                       and a["search"].startswith("faiss-hnsw")]
             alt = "; ".join(f"{a['search']}: p50 {fmt(a['p50_us'])} us, recall@1 "
                             f"{fmt(a['recall_at_1'], 3)}" for a in approx)
             approx_ok = any(a["p50_us"] <= 50 and a["recall_at_1"] >= 0.99 for a in approx)
-            lines.append(f"| walks, {where}: exact p99 <= 5 ms, or approximate with recall@1 >= 0.99 "
+            lines.append(f"| walks, {where}: exact p99 <= 1 ms, or approximate with recall@1 >= 0.99 "
                          f"at p50 <= 50 us | exact: p99 {fmt(r['p99_us'])} us (p50 "
                          f"{fmt(r['p50_us'])} us){'; ' + alt if alt else ''} | "
-                         f"{_verdict(exact_ok or approx_ok, r['p99_us'] / 5000)} |")
+                         f"{_verdict(exact_ok or approx_ok, r['p99_us'] / EXACT_P99_US)} |")
     for r in det_rows:
         lines.append(f"| {r['detector']}: one state <= {r['target_us']:g} us | {fmt(r['p50_us'], 2)} us "
                      f"p50, {fmt(r['p99_us'], 2)} us p99 (library: {fmt(r['library_p50_us'])} us) | "

@@ -12,7 +12,7 @@ import logging
 import sys
 import traceback
 from collections.abc import Callable
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +51,24 @@ def run(cfg: DictConfig, out_dir: str | Path) -> dict[str, Any]:
     return Run(cfg).execute(out_dir)
 
 
+class JobRefused(IODAError):
+    """A job [guarded][ioda.bench.app.guarded] refused before it ran; the message says why."""
+
+
+REFUSED_SUFFIX = ".refused"
+
+
+def refusal_folder(out_dir: str | Path) -> Path:
+    """Where a sweep records a refused job: beside its folder, never inside it.
+
+    The job's own folder is another writer's, a complete job of another config, or a
+    symlink leading elsewhere; ``<folder>.refused/error.json`` is in the sweep folder, so
+    the job is listed as failed like any other (and by ``ioda-report``).
+    """
+    folder = Path(out_dir)
+    return folder.with_name(folder.name + REFUSED_SUFFIX)
+
+
 @contextmanager
 def guarded(cfg: DictConfig, out_dir: str | Path):
     """Hold a job folder's lock while the block runs, after refusing what must not be written.
@@ -60,16 +78,47 @@ def guarded(cfg: DictConfig, out_dir: str | Path):
     holds: a job folder that is a symlink (a received sweep folder leading elsewhere),
     one that another live process writes (`ioda.core.files.folder_lock`
     names it), or, with ``resume=true``, one that holds a complete job of another config
-    ([read_complete][ioda.core.results.read_complete] names where they differ).
+    ([read_complete][ioda.core.results.read_complete] names where they differ). Each
+    refusal is a [JobRefused][ioda.bench.app.JobRefused]; once the job may run, the record
+    of an earlier refusal ([refusal_folder][ioda.bench.app.refusal_folder]) is removed.
     """
     folder = Path(out_dir)
     if folder.is_symlink():
-        raise IODAError(f"the job folder {str(folder)!r} is a symlink to {str(folder.resolve())!r}; "
-                        "refused: results are written only into real folders")
-    with folder_lock(folder):
-        if cfg.resume:
-            read_complete(folder, job_config(cfg))  # raises on a complete job of another config
+        raise JobRefused(f"the job folder {str(folder)!r} is a symlink to {str(folder.resolve())!r}; "
+                         "refused: results are written only into real folders")
+    with ExitStack() as held:
+        try:
+            held.enter_context(folder_lock(folder))
+            if cfg.resume:
+                read_complete(folder, job_config(cfg))  # raises on a complete job of another config
+        except JobRefused:
+            raise
+        except IODAError as exc:
+            raise JobRefused(str(exc)) from exc
+        _clear_refusal(folder)
         yield
+
+
+def _clear_refusal(folder: Path) -> None:
+    refused = refusal_folder(folder)
+    if refused.is_dir() and not refused.is_symlink():
+        (refused / ERROR_JSON).unlink(missing_ok=True)
+        with suppress(OSError):  # not empty: something else is in it, left alone
+            refused.rmdir()
+
+
+def _record_refusal(cfg: DictConfig, out_dir: str, exc: JobRefused) -> None:
+    """In a sweep: record a refused job as failed, beside its folder, and go on."""
+    from ioda.bench.callbacks import SweepFailures
+
+    log.error("job in %s refused: %s", out_dir, exc)
+    refused = refusal_folder(out_dir)
+    if refused.is_symlink():  # a received sweep folder's trap: listed, not written through
+        SweepFailures.failed.append(f"{Path(out_dir).name}: JobRefused: {exc} "
+                                    f"(not recorded: {str(refused)!r} is a symlink)")
+        return
+    refused.mkdir(parents=True, exist_ok=True)
+    write_error(refused, config_columns(cfg), exc, "")
 
 
 def _job(cfg: DictConfig, out_dir: str, sweep: bool) -> None:
@@ -192,11 +241,15 @@ def _import_all(names) -> None:
 def _main(cfg: DictConfig) -> None:
     hydra_cfg = HydraConfig.get()
     out_dir = hydra_cfg.runtime.output_dir
-    with guarded(cfg, out_dir):
-        if hydra_cfg.mode == RunMode.MULTIRUN:
-            _isolated_job(cfg, out_dir)
-        else:
+    if hydra_cfg.mode != RunMode.MULTIRUN:
+        with guarded(cfg, out_dir):
             _job(cfg, out_dir, sweep=False)
+        return
+    try:
+        with guarded(cfg, out_dir):
+            _isolated_job(cfg, out_dir)
+    except JobRefused as exc:  # one refused job of a sweep fails alone, like a failing job
+        _record_refusal(cfg, out_dir, exc)
 
 
 def main() -> None:

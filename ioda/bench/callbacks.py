@@ -22,9 +22,12 @@ class JobProgress(Callback):
         self.finished = 0
 
     def on_job_end(self, config: DictConfig, job_return: JobReturn, **kwargs: Any) -> None:
+        from ioda.bench.app import refusal_folder
+
         self.finished += 1
-        failed = job_return.status != JobStatus.COMPLETED or (
-            Path(config.hydra.runtime.output_dir) / ERROR_JSON).exists()
+        out = Path(config.hydra.runtime.output_dir)
+        failed = job_return.status != JobStatus.COMPLETED or (out / ERROR_JSON).exists() or (
+            refusal_folder(out) / ERROR_JSON).exists()
         overrides = " ".join(job_return.overrides or [])
         log.info("job %s %s (%d done in this process): %s", config.hydra.job.get("num", "-"),
                  "failed" if failed else "finished", self.finished, overrides)
@@ -33,6 +36,8 @@ class JobProgress(Callback):
 class SweepFailures(Callback):
     """After a multirun, list the jobs that left an ``error.json``; ``ioda-bench`` then exits 1.
 
+    A refused job (another writer's folder, a complete job of another config) left it
+    beside its folder, in ``<folder>.refused`` (see [refusal_folder][ioda.bench.app.refusal_folder]).
     Jobs record their failure in their own folder and let the sweep go on, whichever
     launcher ran them (in this process, in joblib workers or on a cluster), so the sweep
     folder is what this reads.

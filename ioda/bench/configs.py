@@ -28,12 +28,9 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.nodes import AnyNode, BooleanNode, FloatNode, IntegerNode, StringNode
 
-from ioda.core.build import build
 from ioda.core.cache import ArtefactCache
 from ioda.core.errors import IODAError
-from ioda.core.history import History
 from ioda.core.plugins import get_plugin, registry
-from ioda.core.step import IODA
 from ioda.core.task import COMMON_KEYS
 
 PLUGIN_GROUPS = ("detector", "metric", "search")
@@ -57,6 +54,10 @@ class BenchOptions:
     progress: bool = True
     cache_dir: str | None = ".ioda_cache"
     resume: bool = False
+    calibration: Any = None
+    monitor: bool = False
+    grow: bool = False
+    vector_envs: int = 1
     task: Any = None
     condition: Any = None
     detector: Any = None
@@ -81,6 +82,9 @@ def check_options(cfg: DictConfig) -> None:
                         "split a longer run over seeds (-m 'seed=range(N)')")
     if cfg.seed < 0:
         raise IODAError(f"seed={cfg.seed} must be a non-negative integer")
+    if cfg.get("vector_envs", 1) < 1:
+        raise IODAError(f"vector_envs={cfg.vector_envs} must be a positive integer (episodes run "
+                        "at a time; 1 runs them one after another)")
     check_task_keys(cfg.task)
     steps = cfg.task.get("max_steps")
     if isinstance(steps, int) and not isinstance(steps, bool) and steps < 1:
@@ -258,7 +262,8 @@ def _node_keys(group: str, choice: str) -> list[str]:
     return ["name", *cls.default_params()]
 
 
-BENCH_GROUPS = ("condition", "detector", "experiment", "metric", "search", "task", "user")
+BENCH_GROUPS = ("calibration", "condition", "detector", "experiment", "metric", "search", "task",
+                "user")
 """The config groups ``ioda-bench --help`` lists (``ioda-play`` adds its own)."""
 
 
@@ -372,11 +377,11 @@ def artefact_cache(cfg: DictConfig) -> ArtefactCache | None:
     return ArtefactCache(cfg.cache_dir) if cfg.get("cache_dir") else None
 
 
-def build_step(cfg: DictConfig, history: History) -> IODA | None:
-    """The IODA step the config names, fitted on ``history``; None unless condition is ioda."""
-    if cfg.condition.name != "ioda":
+def calibration_of(cfg: DictConfig) -> dict[str, Any] | None:
+    """The ``calibration`` group's choice as [Calibration][ioda.core.calibration.Calibration]'s fields."""
+    node = cfg.get("calibration")
+    if node is None:
         return None
-    return build(history, cfg.detector.name, cfg.metric.name, cfg.search.name,
-                 detector_params=plugin_params(cfg.detector),
-                 metric_params=plugin_params(cfg.metric),
-                 search_params=plugin_params(cfg.search), cache=artefact_cache(cfg))
+    fields = {key: value for key, value in OmegaConf.to_container(node, resolve=True).items()
+              if key != "name"}
+    return {"method": node.name, **fields}

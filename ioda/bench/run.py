@@ -24,12 +24,14 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from ioda.bench.configs import artefact_cache, check_options, plugin_params, user_factory
+from ioda.bench.configs import artefact_cache, calibration_of, check_options, plugin_params, user_factory
 from ioda.core.build import build
 from ioda.core.controller import Controller
 from ioda.core.detection import run_detection
 from ioda.core.episode import Episode
+from ioda.core.errors import IODAError
 from ioda.core.history import History
+from ioda.core.lead_time import run_lead_time
 from ioda.core.partition import Partition
 from ioda.core.plugins import get_plugin
 from ioda.core.results import write_results
@@ -37,7 +39,7 @@ from ioda.core.step import IODA
 from ioda.core.task import Task, TaskSetup, Trial
 from ioda.core.wrapper import PartitionedControl
 
-RUN_OPTIONS = ("resume", "progress")
+RUN_OPTIONS = ("resume", "progress", "vector_envs")
 """Options that say how a job runs, not what: left out of the identity of its results."""
 log = logging.getLogger("ioda.bench")
 
@@ -64,7 +66,8 @@ def step_columns(step: IODA | None) -> dict[str, Any]:
     provenance = step.provenance
     return {"search_used": provenance["search"],
             "search_fallback": provenance["search_fallback"] or "",
-            "detector_shares_search": provenance["detector_shares_search"]}
+            "detector_shares_search": provenance["detector_shares_search"],
+            "calibration": provenance["calibration"]["method"]}
 
 
 def job_config(cfg: DictConfig, exclude: Iterable[str] = ()) -> dict[str, Any]:
@@ -79,10 +82,14 @@ def write_job(out_dir: str | Path, rows: list[dict[str, Any]], config: dict[str,
     """Write a job's rows with the run's detection columns added; returns the summary.
 
     The detection columns are the run's AUROC, TPR and FPR against the task's oracle
-    labels ([run_detection][ioda.core.detection.run_detection]); the files are written by
-    [write_results][ioda.core.results.write_results], ``summary.json`` last.
+    labels ([run_detection][ioda.core.detection.run_detection]); a job whose detector
+    watched the unaltered policy (``condition=rl monitor=true``) also gets its detection
+    lead time ([run_lead_time][ioda.core.lead_time.run_lead_time]). The files are written
+    by [write_results][ioda.core.results.write_results], ``summary.json`` last.
     """
     detection = run_detection(rows)
+    if config.get("monitor") and (config.get("condition") or {}).get("name") == "rl":
+        detection.update(run_lead_time(rows))
     return write_results(out_dir, [{**row, **detection} for row in rows], config)
 
 
@@ -129,6 +136,11 @@ class Run:
         return str(self.cfg.condition.name)
 
     @property
+    def watching(self) -> bool:
+        """Whether the config's detector runs: under ``ioda``, or under ``rl`` with ``monitor=true``."""
+        return self.condition == "ioda" or (self.condition == "rl" and bool(self.cfg.get("monitor")))
+
+    @property
     def seed(self) -> int:
         """The config's seed: trial ``i`` draws from ``default_rng([seed, i])``."""
         return int(self.cfg.seed)
@@ -151,11 +163,24 @@ class Run:
                 return step
         cfg = self.cfg
         step = build(history, cfg.detector.name, cfg.metric.name, cfg.search.name,
-                     detector_params=plugin_params(cfg.detector),
+                     detector_params=self._detector_params(),
                      metric_params=plugin_params(cfg.metric),
-                     search_params=plugin_params(cfg.search), cache=artefact_cache(cfg))
+                     search_params=plugin_params(cfg.search), cache=artefact_cache(cfg),
+                     calibration=calibration_of(cfg), policy=self.setup.policy)
         self._steps.append((history, step))
         return step
+
+    def _detector_params(self) -> dict[str, Any]:
+        """The detector's options; a ``critic`` left unset is the task's policy's critic."""
+        params = plugin_params(self.cfg.detector)
+        name = self.cfg.detector.name
+        if "critic" in get_plugin("detector", name).default_params() and params.get("critic") is None:
+            if self.setup.load_critic is None:
+                raise IODAError(f"detector {name!r} needs the policy's critic, and task "
+                                f"{self.cfg.task.name!r} ships none for this policy; give "
+                                "detector.critic=PATH (an SB3 SAC zip)")
+            params["critic"] = self.setup.load_critic()
+        return params
 
     def controller(self, condition: str | None = None, history: History | None = None, *,
                    setup: TaskSetup | None = None, partition: Partition | None = None) -> Controller:
@@ -170,7 +195,8 @@ class Run:
         condition = self.condition if condition is None else condition
         setup = setup or self.setup
         step = self.step(history) if condition == "ioda" else None
-        return setup.controller(condition, ioda=step, partition=partition)
+        monitor = self.step(history) if condition == "rl" and self.cfg.get("monitor") else None
+        return setup.controller(condition, ioda=step, partition=partition, monitor=monitor)
 
     def env(self, controller: Controller, env: Any = None) -> PartitionedControl:
         """``env`` (default: the setup's) under ``controller``: the user's axes are its actions."""
@@ -182,7 +208,8 @@ class Run:
         return trial.run(env, setup.max_steps, setup.expectation)
 
     def row(self, trial: Trial, record: Episode, *, episode: int, step: IODA | None = None,
-            cfg: DictConfig | None = None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+            cfg: DictConfig | None = None, extra: dict[str, Any] | None = None,
+            setup: TaskSetup | None = None) -> dict[str, Any]:
         """One results row: the config's columns, what the step ran, the episode's numbers.
 
         Args:
@@ -193,16 +220,34 @@ class Run:
             cfg: the config the columns name (default: the run's; a study changes the
                 condition per job).
             extra: more columns, last (timing, answers).
+            setup: the setup whose env ran the episode (default: the run's; a vector env's
+                sub-env has its own, which a task's results may read or step).
         """
+        results = self.task.results(setup or self.setup, trial, record)
         return {**config_columns(self.cfg if cfg is None else cfg), **step_columns(step),
-                "episode": episode, **record.summary(), **self.task.results(self.setup, trial, record),
-                **(extra or {})}
+                "episode": episode, **record.summary(), **results, **(extra or {})}
 
     def execute(self, out_dir: str | Path) -> dict[str, Any]:
-        """Run ``cfg.episodes`` episodes and write them into ``out_dir`` as a job; the summary."""
+        """Run ``cfg.episodes`` episodes and write them into ``out_dir`` as a job; the summary.
+
+        With ``grow=true`` each episode the user drives joins D before the next
+        ([execute_growing][ioda.bench.growing.execute_growing]); with ``vector_envs=N`` the
+        episodes run N at a time in a vector env ([execute_vectorized][ioda.bench.vector.execute_vectorized]).
+        """
+        if self.cfg.get("grow") and self.cfg.get("vector_envs", 1) > 1:
+            raise IODAError("grow=true extends D after each episode for the next, so its episodes "
+                            "cannot run at the same time; use vector_envs=1 with grow=true")
+        if self.cfg.get("grow"):
+            from ioda.bench.growing import execute_growing
+
+            return execute_growing(self, out_dir)
+        if self.cfg.get("vector_envs", 1) > 1:
+            from ioda.bench.vector import execute_vectorized
+
+            return execute_vectorized(self, out_dir)
         # The first episode's trial builds the user: bad user options fail now, before fitting.
         self.trial(0)
-        step = self.step() if self.condition == "ioda" else None
+        step = self.step() if self.watching else None
         env = self.env(self.controller())
         rows = []
         for episode in tqdm(range(self.cfg.episodes), desc=f"{self.cfg.task.name}/{self.condition}",

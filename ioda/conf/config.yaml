@@ -5,6 +5,7 @@ defaults:
   - bench_options     # the typed schema of the options below (ioda.bench.configs.BenchOptions)
   - task: nav2d
   - condition: ioda
+  - calibration: quantile
   - detector: deep_svdd
   - metric: l1
   - search: kdtree
@@ -15,6 +16,9 @@ episodes: 10
 progress: true
 cache_dir: .ioda_cache   # fitted detectors/metrics/indexes shared by jobs; null disables
 resume: false     # skip the job when its output dir already holds complete results of this config
+monitor: false    # under rl: run the configured detector beside the policy and record its flags (lead time)
+grow: false       # each episode the user drives joins D for the next (IODA.extend)
+vector_envs: 1    # run the episodes this many at a time in a gymnasium vector env
 
 hydra:
   help:

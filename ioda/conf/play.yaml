@@ -16,6 +16,7 @@ episodes: 1          # free play: episodes to drive, each recorded
 participant: anon    # who drives: results get user=human:<participant>; study mode: an integer
 cache_dir: .ioda_cache   # fitted detectors/metrics/indexes, shared with ioda-bench; null disables
 append_history: null     # a History .npz each recorded episode is appended to (created if missing)
+grow: false              # each episode the person drives joins D for the next (under ioda)
 
 window:
   size: [960, 600]   # pixels; the scene on the left, a panel of `panel` pixels on the right
@@ -53,7 +54,7 @@ hydra:
         space            pause / go on        r   restart the episode
         return           continue (ends practice early)   escape   quit
       == The app's own options ==
-        episodes=N, seed=N, participant=ID, append_history=PATH, window.*, device.*
+        episodes=N, seed=N, participant=ID, append_history=PATH, grow=true, window.*, device.*
         outputs: a job folder like ioda-bench's (results.csv with user=human:<participant>,
         trajectories.npz, summary.json last), plus video_<i>.gif, keys_<i>.json (a key log
         that device=scripted replays) and timing_<i>.json

@@ -32,9 +32,10 @@ where [`takes_check_input`][ioda.core.base.takes_check_input] says the method is
 template's own. A plugin's own override is called with the plain signature.
 
 **Optional abilities are declared**, as class attributes the contract names, never
-discovered: `Detector.shares_search`, `Detector.stateful`, `Metric.fits_history`,
-`Search.tracks`, `Component.cacheable`. Every detector's threshold may also be calibrated
-conformally ([Detector.calibrate][ioda.core.base.Detector.calibrate]), its own code unchanged.
+discovered: `Detector.shares_search`, `Detector.stateful`, `Detector.extend_strategy`,
+`Metric.fits_history`, `Search.tracks`, `Search.inserts`, `Component.cacheable`. Every
+detector's threshold may also be calibrated conformally
+([Detector.calibrate][ioda.core.base.Detector.calibrate]), its own code unchanged.
 """
 
 from __future__ import annotations
@@ -165,11 +166,16 @@ class Search(Component):
         exact: whether `query` returns the true nearest neighbours.
         tracks: the search implements `tracker()`, a [`Tracker`][ioda.core.base.Tracker]
             that the [`IODA`][ioda.core.step.IODA] step uses for single states.
+        inserts: `grown` adds the new states to a copy of the index (cheaper than a
+            fit); otherwise `grown` fits afresh. Either way it runs off the control
+            thread while [`IODA.extend`][ioda.core.step.IODA.extend] serves the old index
+            plus an exact side buffer of the new states.
     """
 
     supported_p: ClassVar[tuple[float, ...] | None] = (1, 2)
     exact: ClassVar[bool] = True
     tracks: ClassVar[bool] = False
+    inserts: ClassVar[bool] = False
 
     @classmethod
     def serves(cls, metric: Metric) -> bool:
@@ -223,6 +229,18 @@ class Search(Component):
     def _query(self, X: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError(f"search {self.name!r} must implement query or _query")
 
+    def grown(self, states, metric: Metric, n_old: int) -> Search:
+        """A new search over `states`, whose first `n_old` rows are the ones this one indexes.
+
+        This search must keep answering as before (queries may run on it meanwhile), so
+        a search that `inserts` adds the rows `n_old:` to a copy; the default fits a
+        fresh one with the same parameters (a rebuild), which is what a search that does
+        not declare `inserts` gets.
+        """
+        from sklearn.base import clone
+
+        return clone(self).fit(states, metric)
+
     def tracker(self) -> Tracker:
         """A new [`Tracker`][ioda.core.base.Tracker] over this fitted search; only where `tracks`."""
         raise IODAError(f"search {self.name!r} does not track queries (tracks is False)")
@@ -273,6 +291,14 @@ class Detector(Component):
             episode, `score_next(X)` scores its next states; `score(X)` each state alone.
         time_thresholds_: None, or a threshold per bin of `time_bin_steps_` steps since
             the episode started (conformal calibration with `bin_steps`).
+        extend_strategy: how the detector follows a growing D
+            ([`IODA.extend`][ioda.core.step.IODA.extend]): `"refit"` (the default: fitted
+            afresh on the grown D in a background thread, threshold recalibrated, and
+            swapped in when ready; the old fit serves meanwhile), `"exact"` (right at once
+            with nothing to fit: it scores through the step's shared search, or ignores D;
+            a shared search's threshold is still recalibrated in the background) or
+            `"incremental"` (`partial_fit(new_states)` updates a copy from its current
+            fit, threshold included, in the background).
     """
 
     shares_search: ClassVar[bool] = False
@@ -280,6 +306,7 @@ class Detector(Component):
     fits_history: ClassVar[bool] = False
     needs_policy: ClassVar[bool] = False
     stateful: ClassVar[bool] = False
+    extend_strategy: ClassVar[str] = "refit"
     time_thresholds_: np.ndarray | None = None
     time_bin_steps_: int = 1
 
@@ -367,6 +394,12 @@ class Detector(Component):
         from ioda.core.calibration import calibrate
 
         return calibrate(self, held_out, calibration)
+
+    def partial_fit(self, X) -> Detector:
+        """Update the fit with the new states `X` and recalibrate; only where
+        `extend_strategy == "incremental"`. Returns `self`."""
+        raise IODAError(f"detector {self.name!r} has no incremental update (extend_strategy is "
+                        f"{type(self).extend_strategy!r})")
 
     def fit_with_search(self, X, search: Search) -> Detector:
         """Fit on `X` through an already fitted `search` over `X`; only where `shares_search`."""

@@ -123,4 +123,4 @@ def build(
         detector_obj.calibrate(held_out, calibration)
     return IODA(detector_obj, search_obj, history, metric=metric_obj,
                 detector_shares_search=shares, search_fallback=fallback, cache_hits=hits,
-                track=track, calibration=calibration.record())
+                track=track, calibration=calibration.record(), policy=policy)

@@ -107,7 +107,7 @@ class Episode:
         }
 
 
-def _check_observation(obs, shape: tuple[int, ...] | None, step: int) -> tuple[int, ...]:
+def check_observation(obs, shape: tuple[int, ...] | None, step: int) -> tuple[int, ...]:
     """Refuse an env observation that is not finite or changed shape; its shape.
 
     Under ``ioda`` the step refuses a NaN state; under ``rl`` and ``stop`` nothing did, and
@@ -152,7 +152,7 @@ def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: in
                         f"observe; implement act(obs, info)), got {type(user).__name__}")
     check_int("max_steps", max_steps, low=1)
     obs, info = env.reset(seed=seed, options=options)
-    shape = _check_observation(obs, None, 0)
+    shape = check_observation(obs, None, 0)
     user.reset()
     observations, infos = [np.asarray(obs).copy()], [info]
     users, actions, rewards, ood, score, stopped, index, distance, seconds, deviation = (
@@ -164,7 +164,7 @@ def run_episode(env: PartitionedControl, user: User, max_steps: int, *, seed: in
         if "error" in info:  # the simulation failed: this step's numbers mean nothing
             end, error = "error", str(info["error"])
             break
-        _check_observation(next_obs, shape, len(users) + 1)
+        check_observation(next_obs, shape, len(users) + 1)
         step = info["ioda"]
         users.append(u)
         actions.append(env.last_action)

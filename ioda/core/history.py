@@ -99,6 +99,22 @@ class History:
         return History(*(None if a is None else a[keep] for a in
                          (self.states, self.episode_ids, self.next_states, self.actions)))
 
+    def extended(self, other) -> History:
+        """A new history: this one's rows, then `other`'s episodes under fresh episode ids.
+
+        `other` is a [History][ioda.core.history.History] or what `History` accepts (an
+        `(n, d)` array of states: one episode). Its episodes keep their grouping and
+        order, renumbered after this history's largest id. Both must record the same
+        optional fields (`next_states`, `actions`) and have the same state dimension.
+
+        Example:
+            >>> D = History(np.zeros((3, 2)), episode_ids=np.array([4, 4, 7]))
+            >>> D.extended(np.ones((2, 2))).episode_ids.tolist()
+            [4, 4, 7, 8, 8]
+        """
+        other = other if isinstance(other, History) else History(other)
+        return concatenated([self, renumbered(other, int(self.episode_ids.max()) + 1, self)])
+
     def save(self, path: str | os.PathLike) -> Path:
         """Write the history to a ``.npz`` file, whole or not at all."""
         path = Path(path)
@@ -152,3 +168,37 @@ class History:
             return cls(np.loadtxt(path, delimiter=",", ndmin=2))
         except (ValueError, OSError, EOFError) as exc:
             raise IODAError(f"{path.name} is not a readable history file: {exc}") from exc
+
+
+def renumbered(other: History, start: int, like: History) -> History:
+    """`other` with its episodes numbered `start, start + 1, ...` (by id), checked to extend `like`.
+
+    Raises:
+        IODAError: when `other`'s state dimension or recorded fields differ from `like`'s,
+            naming both.
+    """
+    if other.dim != like.dim:
+        raise IODAError(f"the new states have dimension {other.dim}, the history's have "
+                        f"{like.dim}: only states of dimension {like.dim} can extend it")
+    for field in ("next_states", "actions"):
+        has, gets = getattr(like, field) is not None, getattr(other, field) is not None
+        if has != gets:
+            raise IODAError(f"the history {'records' if has else 'does not record'} {field} "
+                            f"but the new episodes {'do not' if has else 'do'}: both or neither")
+    if like.actions is not None and like.actions.shape[1] != other.actions.shape[1]:
+        raise IODAError(f"the new actions have {other.actions.shape[1]} columns, the history's "
+                        f"have {like.actions.shape[1]}")
+    _, rank = np.unique(other.episode_ids, return_inverse=True)
+    if start + int(rank.max(initial=0)) > np.iinfo(np.int64).max:
+        raise IODAError(f"episode ids overflow int64 after {start}")
+    ids = start + rank.astype(np.int64)
+    return History(other.states, ids, other.next_states, other.actions)
+
+
+def concatenated(parts: list[History]) -> History:
+    """The rows of `parts`, in order, episode ids kept (they are assumed disjoint)."""
+    if len(parts) == 1:
+        return parts[0]
+    fields = [None if getattr(parts[0], f) is None else np.concatenate([getattr(p, f) for p in parts])
+              for f in _FIELDS]
+    return History(*fields)

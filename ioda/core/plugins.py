@@ -23,11 +23,14 @@ from ioda.core.errors import IODAError
 from ioda.core.task import Task, contract_problems
 
 DEFAULT_PLUGINS = (
+    "ioda.plugins.detectors.action_spread",
     "ioda.plugins.detectors.baselines",
     "ioda.plugins.detectors.deep_svdd",
     "ioda.plugins.detectors.iforest",
     "ioda.plugins.detectors.knn",
     "ioda.plugins.detectors.pyod_adapter",
+    "ioda.plugins.detectors.value_gate",
+    "ioda.plugins.detectors.window",
     "ioda.plugins.metrics.learned",
     "ioda.plugins.metrics.lp",
     "ioda.plugins.metrics.mahalanobis",
@@ -35,6 +38,7 @@ DEFAULT_PLUGINS = (
     "ioda.plugins.searches.kdtree",
     "ioda.plugins.searches.faiss_search",
     "ioda.plugins.searches.hull_tree",
+    "ioda.tasks.lander",
     "ioda.tasks.nav2d",
     "ioda.tasks.pour",
 )

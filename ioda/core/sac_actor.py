@@ -108,10 +108,29 @@ class SACActor:
         if arr.dtype.kind not in "fiub" or arr.ndim not in (1, 2) or arr.shape[-1] != self.obs_dim:
             raise IODAError(f"{self.name} takes observations of shape ({self.obs_dim},) or "
                             f"(n, {self.obs_dim}), got dtype {arr.dtype} shape {arr.shape}")
+        return self._forward(self._finite(arr))
+
+    def rows(self, obs) -> np.ndarray:
+        """``(n, d) -> (n, a)``, each row bit for bit ``self(row)``: one product per row.
+
+        A batched matrix product rounds differently from a row's alone (by about 1e-7),
+        which a closed loop grows into other trajectories; a vector env that must give
+        the serial numbers asks for its batch this way.
+        """
+        arr = np.asarray(obs)
+        if arr.dtype.kind not in "fiub" or arr.ndim != 2 or arr.shape[1] != self.obs_dim:
+            raise IODAError(f"{self.name} takes a batch of shape (n, {self.obs_dim}), got dtype "
+                            f"{arr.dtype} shape {arr.shape}")
+        return self._forward(self._finite(arr)[:, None, :])[:, 0, :]
+
+    def _finite(self, arr: np.ndarray) -> np.ndarray:
         x = arr.astype(np.float32)  # SB3's preprocessing of a flat Box observation
         if not np.isfinite(x).all():
             raise IODAError(f"{self.name}: observations must be finite, got {arr.tolist()}"
                             if arr.size <= 16 else f"{self.name}: observations must be finite")
+        return x
+
+    def _forward(self, x: np.ndarray) -> np.ndarray:
         for w, b in self._layers[:-1]:
             x = self._act(x @ w + b)
         w, b = self._layers[-1]

@@ -45,6 +45,7 @@ class SACCritic:
                      for net in nets]
         self.low = np.asarray(action_low, dtype=np.float32).reshape(-1)
         self.high = np.asarray(action_high, dtype=np.float32).reshape(-1)
+        self.activation = activation
         self._act = ACTIVATIONS[activation]
 
     def __call__(self, obs, actions) -> np.ndarray:

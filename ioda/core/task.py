@@ -57,6 +57,8 @@ class TaskSetup:
         max_steps: the step budget of one episode.
         failure: ``obs -> bool``, the STOP condition's failure predicate.
         expectation: the user's expected next state W, for the expectation deviation.
+        load_critic: loads the policy's critic, ``(obs, full actions) -> values`` on a batch
+            (for the ``value_gate`` monitor); None when the task ships none.
     """
 
     env: Any
@@ -66,13 +68,15 @@ class TaskSetup:
     max_steps: int
     failure: Callable[[np.ndarray], bool] | None = None
     expectation: UserExpectation | None = None
+    load_critic: Callable[[], Callable[[np.ndarray, np.ndarray], np.ndarray]] | None = None
 
     def controller(self, condition: str, ioda: IODA | None = None,
-                   partition: Partition | None = None) -> Controller:
+                   partition: Partition | None = None, monitor: IODA | None = None) -> Controller:
         """The [Controller][ioda.Controller] of ``condition`` over this setup's policy, partition
-        (or ``partition``) and failure predicate; ``ioda`` is the step under ``ioda``."""
+        (or ``partition``) and failure predicate; ``ioda`` is the step under ``ioda``,
+        ``monitor`` a step that only watches under ``rl`` or ``stop``."""
         return Controller(self.policy, partition or self.partition, condition, ioda=ioda,
-                          failure=self.failure)
+                          failure=self.failure, monitor=monitor)
 
 
 @dataclass

@@ -37,7 +37,9 @@ class PartitionedControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, controller: Controller, clip: bool = True):
-        gym.utils.RecordConstructorArgs.__init__(self, controller=controller, clip=clip)
+        gym.utils.RecordConstructorArgs.__init__(self, clip=clip)
+        # recorded, not deep-copied as gymnasium would: the controller holds D and its index
+        self._saved_kwargs["controller"] = controller
         super().__init__(env)
         space = env.action_space
         if not isinstance(space, gym.spaces.Box) or space.shape != (controller.partition.action_dim,):

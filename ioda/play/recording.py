@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
+from ioda.bench.growing import episode_history
 from ioda.bench.run import Run
 from ioda.bench.run import job_config as bench_job_config
 from ioda.bench.run import write_job as bench_write_job
@@ -87,15 +88,6 @@ def _plain(value):
     if isinstance(value, np.ndarray):
         return value.tolist()
     raise TypeError(f"{type(value).__name__} is not JSON serialisable")
-
-
-def episode_history(record: Episode, episode_id: int = 0) -> History:
-    """The episode as a History: each state with its successor and the full action taken."""
-    if record.steps == 0:
-        raise IODAError("the episode recorded no step; there is nothing to add to a history")
-    obs = np.asarray(record.observations, dtype=np.float64)
-    return History(obs[:-1], np.full(record.steps, episode_id, dtype=np.int64), obs[1:],
-                   np.asarray(record.actions, dtype=np.float64))
 
 
 def append_episode(path: str | Path, record: Episode) -> History:

@@ -93,10 +93,16 @@ class Session:
     # -- screens -----------------------------------------------------------------------
 
     def play(self, trial: Trial, condition: str, label: str, lines: list[str] | None = None,
-             history: History | None = None) -> tuple[Episode, LiveUser]:
-        """One live episode of ``trial`` under ``condition``; the record and the live user."""
+             history: History | None = None, step: IODA | None = None) -> tuple[Episode, LiveUser]:
+        """One live episode of ``trial`` under ``condition``; the record and the live user.
+
+        Under ``ioda`` the step is ``step`` when given (a growing one), else the one fitted
+        on ``history`` (default: the task's D).
+        """
         stamped = StampedEnv(self.setup.env)
-        env = self.run.env(self.controller(condition, history), stamped)
+        controller = (self.setup.controller(condition, ioda=step)
+                      if step is not None and condition == "ioda" else self.controller(condition, history))
+        env = self.run.env(controller, stamped)
         self.device.bind(len(self.setup.partition.user_axes))
         live = LiveUser(trial.user, self.window, self.painter, stamped, self.pacing, trial, label,
                         lines, self.setup.max_steps)

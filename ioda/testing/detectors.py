@@ -49,6 +49,7 @@ class DetectorCase(PluginCase):
     def __init__(self, detector, *, params: dict | None = None, dim: int = 4, seed: int = 0):
         super().__init__(detector, params)
         history = trajectories(600, dim, steps=60, seed=seed)
+        self.history = history
         self.X = history.states
         self.far = far_states(history, 50, seed=seed)
 
@@ -206,6 +207,78 @@ def check_shared_search_scores_match(detector, **options) -> None:
         raise AssertionError("score_from_distances(search.query(X, k)[0]) must equal score(X)")
 
 
+def _fitted_on(det: Detector, history, search) -> Detector:
+    """`det` fitted on `history` as ioda.build fits it (through `search` if it shares one)."""
+    traits = type(det)
+    if traits.fits_history or traits.needs_policy:
+        return det.fit_history(history, None)
+    if traits.shares_search:
+        return det.fit_with_search(history.states, search)
+    return det.fit(history.states)
+
+
+def check_extend_follows_strategy(detector, **options) -> None:
+    """[IODA.extend][ioda.core.step.IODA.extend] works as the declared `extend_strategy` says.
+
+    A step built on the first episodes of D is extended by the rest. Every strategy: the
+    detector the step had is left unchanged, and once `wait()` returns the step's
+    threshold is finite. `exact`: the step's scores are, at once, those of the detector
+    fitted on the whole D; after `wait()` its threshold is too. `refit`: after `wait()`
+    the scores and threshold are those of the detector fitted on the whole D (same
+    parameters, same seed). `incremental`: after `wait()` far states are still flagged
+    (unless `baseline`).
+    """
+    from ioda.core.extend import STRATEGIES
+    from ioda.core.history import History
+    from ioda.core.step import IODA
+
+    case = _case(detector, options)
+    strategy = getattr(case.cls, "extend_strategy", None)
+    if strategy not in STRATEGIES:
+        raise AssertionError(f"extend_strategy must be one of {STRATEGIES}, got {strategy!r}")
+    history = case.history
+    ids = np.unique(history.episode_ids)
+    first = np.isin(history.episode_ids, ids[: 2 * len(ids) // 3])
+    old = History(history.states[first], history.episode_ids[first])
+    new = History(history.states[~first], history.episode_ids[~first])
+    grown = old.extended(new)
+    metric = create("metric", "l1").fit(old.states)
+    shares = case.cls.shares_search
+    det = _fitted_on(case.fresh(), old, create("search", "brute").fit(old.states, metric))
+    step = IODA(det, det.search_ if shares else create("search", "brute").fit(old.states, metric),
+                old, metric=metric, detector_shares_search=shares)
+    Q = np.concatenate([case.X[::40] + 0.01, case.far[:10]])
+    before = np.asarray(det.score(Q)).copy()
+    scratch = _fitted_on(case.fresh(), grown, create("search", "brute").fit(grown.states, metric))
+    step.reset()
+    step.extend(new)
+    if strategy == "exact":
+        step.reset()
+        at_once = step.imagine(Q)[2]["score"]
+        if not np.allclose(at_once, scratch.score(Q), rtol=1e-9, atol=1e-12):
+            raise AssertionError("an 'exact' detector must score over the grown D at once, as one "
+                                 "fitted on it does")
+    step.wait()
+    if not np.array_equal(np.asarray(det.score(Q)), before):
+        raise AssertionError("extend must leave the step's earlier detector unchanged (refit a copy)")
+    if len(step.history) != len(grown):
+        raise AssertionError(f"the step must serve the grown D of {len(grown)} states, "
+                             f"got {len(step.history)}")
+    after = step.detector
+    if not np.isfinite(after.threshold_):
+        raise AssertionError(f"after extend the threshold must be finite, got {after.threshold_}")
+    if strategy in ("exact", "refit"):
+        if not np.allclose(after.score(Q), scratch.score(Q), rtol=1e-6, atol=1e-9):
+            raise AssertionError(f"after extend and wait(), a {strategy!r} detector must score as "
+                                 "one fitted on the grown D")
+        if not np.isclose(after.threshold_, scratch.threshold_, rtol=1e-6, atol=1e-9):
+            raise AssertionError(f"after extend and wait(), a {strategy!r} detector's threshold "
+                                 f"{after.threshold_} must be that of one fitted on the grown D "
+                                 f"{scratch.threshold_}")
+    elif not case.cls.baseline and not np.asarray(after.predict(case.far)).mean() > 0.9:
+        raise AssertionError("after an incremental extend, far states must still be flagged")
+
+
 def detector_checks(detector, *, params: dict | None = None, dim: int = 4,
                     seed: int = 0) -> Iterator[Check]:
     """The named checks of the [`Detector`][ioda.core.base.Detector] contract that apply.
@@ -213,7 +286,8 @@ def detector_checks(detector, *, params: dict | None = None, dim: int = 4,
     A detector that declares `baseline` (it ignores the state on purpose, as `never`
     and `always` do) is not given `check_far_states_score_higher` and
     `check_far_states_flagged`; it gets every other check. One that declares
-    `shares_search` also gets `check_shared_search_scores_match`.
+    `shares_search` also gets `check_shared_search_scores_match`. Every detector gets
+    `check_extend_follows_strategy` (a growing D, by its declared `extend_strategy`).
 
     It takes the arguments of [DetectorCase][ioda.testing.detectors.DetectorCase].
 
@@ -231,5 +305,6 @@ def detector_checks(detector, *, params: dict | None = None, dim: int = 4,
                check_one_row_history_refused]
     if case.cls.shares_search:
         checks.append(check_shared_search_scores_match)
+    checks.append(check_extend_follows_strategy)
     for fn in checks:
         yield named(fn, case)

@@ -26,8 +26,9 @@ MIX = np.array([[1.0, 0.8, 0.0], [0.0, 0.6, 0.0], [0.3, 0.0, 2.0]])  # correlate
 OFFSET = np.array([40.0, -5.0, 0.25])
 
 # The built-in detectors this file checks; a new one must be added here with its reference
-# (`window` is checked once it is registered).
-REFERENCED = {"always", "never", "knn", "iforest", "deep_svdd", "pyod", "window"}
+# (`window`, `action_spread` and `value_gate` are checked once they are registered).
+REFERENCED = {"always", "never", "knn", "iforest", "deep_svdd", "pyod", "window", "action_spread",
+              "value_gate"}
 
 
 def draw(n, seed):
@@ -382,3 +383,112 @@ def test_pyod_knn_under_each_named_metric(history, queries, params, scipy_metric
     expected = kth_distance(queries, history, 3, scipy_metric, **kwargs)
     np.testing.assert_allclose(det.score(queries[:50]), expected[:50], rtol=1e-9)
     np.testing.assert_allclose(det.score(queries), expected, rtol=1e-9)
+
+
+# -- action_spread -------------------------------------------------------------------------
+
+
+def bent_policy(states):
+    """A policy with two action axes, steep where the first state axis passes 43."""
+    states = np.asarray(states, dtype=np.float64)
+    return np.column_stack([np.tanh(3.0 * (states[:, 0] - 43.0)), 0.1 * states[:, 1] * states[:, 2]])
+
+
+def spread_reference(policy, states, history, n_samples, noise, axes, seed):
+    """Per state, in loops: the population standard deviation of each chosen action axis over
+    n_samples copies of the state moved by seeded N(0, (noise * std of D's axis)^2) draws,
+    then their mean. A constant axis of D moves by `noise` itself."""
+    import statistics
+
+    spread = [statistics.pstdev(column) or 1.0 for column in history.T]
+    draws = np.random.default_rng(seed).standard_normal((n_samples, history.shape[1]))
+    out = []
+    for s in states:
+        copies = [[s[a] + draws[j, a] * noise * spread[a] for a in range(len(s))]
+                  for j in range(n_samples)]
+        actions = policy(np.array(copies))
+        chosen = range(actions.shape[1]) if axes is None else axes
+        out.append(sum(statistics.pstdev(actions[:, a]) for a in chosen) / len(chosen))
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def action_spread_cls():
+    cls = ioda.registry("detector").get("action_spread")
+    if cls is None:
+        pytest.skip("the action_spread detector is not registered")
+    return cls
+
+
+@pytest.mark.parametrize("n_samples, noise, axes, quantile, seed",
+                         [(8, 0.05, None, 0.99, 0), (3, 0.5, (1,), 0.7, 4), (16, 0.2, (1, 0), 0.5, 9)])
+def test_action_spread_is_the_spread_of_perturbed_actions(history, queries, action_spread_cls,
+                                                          n_samples, noise, axes, quantile, seed):
+    D = np.column_stack([history[:, :2], np.full(len(history), 0.25)])  # a constant axis
+    Q = np.column_stack([queries[:, :2], queries[:, 2]])
+    det = action_spread_cls(n_samples=n_samples, noise=noise, axes=axes, quantile=quantile,
+                            seed=seed).fit_history(ioda.History(D), bent_policy)
+    on_d = spread_reference(bent_policy, D, D, n_samples, noise, axes, seed)
+    np.testing.assert_allclose(det.decision_scores_, on_d, rtol=1e-9, atol=1e-15)
+    assert det.threshold_ == pytest.approx(np.quantile(on_d, quantile), rel=1e-9)
+    expected = spread_reference(bent_policy, Q, D, n_samples, noise, axes, seed)
+    np.testing.assert_allclose(det.score(Q), expected, rtol=1e-9, atol=1e-15)
+    np.testing.assert_array_equal(det.predict(Q), expected > det.threshold_)
+
+
+def test_action_spread_through_build_uses_the_policy_handed_over(history, action_spread_cls):
+    step = ioda.build(ioda.History(history), "action_spread", "l1", "brute", policy=bent_policy,
+                      detector_params={"n_samples": 4, "seed": 2})
+    probe = history[:5] + [[3.0, 0.0, 0.0]]
+    np.testing.assert_allclose(step.detector.score(probe),
+                               spread_reference(bent_policy, probe, history, 4, 0.05, None, 2),
+                               rtol=1e-9, atol=1e-15)
+
+
+# -- value_gate ----------------------------------------------------------------------------
+
+
+def gate_critic(states, actions):
+    """Q(s, a): actions near (tanh of the first axis' offset, 0) are worth more, by state."""
+    target = np.column_stack([np.tanh(states[:, 0] - 40.0), np.zeros(len(states))])
+    return -np.square(actions - target).sum(axis=1) * (1.0 + np.abs(states[:, 1]))
+
+
+def gate_reference(Q, history, k, metric, margin, quantile):
+    """The inner kNN's score, kept where the critic's gain from the nearest state of D exceeds
+    `margin`, else lowered to the threshold; the threshold is knn's on D (leave-one-out)."""
+    inner = kth_distance(Q, history, k, metric)
+    threshold = float(np.quantile(leave_one_out(history, k, metric), quantile))
+    nearest = history[np.argmin(cdist(Q, history, metric), axis=1)]
+    gain = gate_critic(Q, bent_policy(nearest)) - gate_critic(Q, bent_policy(Q))
+    scores = [s if g > margin else min(s, threshold) for s, g in zip(inner, gain, strict=True)]
+    return np.array(scores), threshold, gain
+
+
+@pytest.fixture(scope="module")
+def value_gate_cls():
+    cls = ioda.registry("detector").get("value_gate")
+    if cls is None:
+        pytest.skip("the value_gate detector is not registered")
+    return cls
+
+
+@pytest.mark.parametrize("k, metric, scipy_metric, margin, quantile",
+                         [(1, "l1", "cityblock", 0.0, 0.9), (3, "l2", "euclidean", 0.05, 0.6),
+                          (2, "l1", "cityblock", -5.0, 0.99)])
+def test_value_gate_keeps_the_inner_flag_only_where_the_critic_gains(history, queries, value_gate_cls,
+                                                                     k, metric, scipy_metric,
+                                                                     margin, quantile):
+    det = value_gate_cls(inner="knn", inner_params={"k": k, "metric": metric}, critic=gate_critic,
+                         margin=margin, metric=metric, quantile=quantile,
+                         policy=bent_policy).fit(history)
+    expected, threshold, gain = gate_reference(queries, history, k, scipy_metric, margin, quantile)
+    assert det.threshold_ == pytest.approx(threshold, rel=1e-12)
+    np.testing.assert_allclose(det.gain(queries), gain, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(det.score(queries), expected, rtol=1e-9, atol=1e-12)
+    flagged = det.predict(queries)
+    np.testing.assert_array_equal(flagged, expected > threshold)
+    inner_flags = kth_distance(queries, history, k, scipy_metric) > threshold
+    assert (inner_flags & (gain > margin)).any() and (inner_flags & ~(gain > margin)).any(), \
+        "the data must have flagged states the gate keeps and ones it declines"
+    np.testing.assert_array_equal(flagged, inner_flags & (gain > margin))

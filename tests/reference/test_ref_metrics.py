@@ -167,20 +167,13 @@ def test_learned_metric_with_actions_and_episodes_is_still_its_network(history, 
     check_metric(loaded, X, Y, lambda A, B: cdist(torch_embedding(metric, A), torch_embedding(metric, B)))
 
 
-SMALL_STATES = pytest.mark.xfail(strict=True, reason=(
-    "the ridge is floored at 1e-12 in the states' units (mahalanobis.py: max(mean variance, "
-    "1e-12 / c**2)), not relative to the mean variance as the docstring says: states whose "
-    "mean variance is below 1e-12 get distances too small, by 40% at a scale of 1e-7 "
-    "(mean variance 2.7e-14), 86% at 1e-8, 100% at 1e-200"))
-
-
-@pytest.mark.parametrize("c", [2.0**600, 1e200, 1e-5, pytest.param(1e-7, marks=SMALL_STATES),
-                               pytest.param(1e-200, marks=SMALL_STATES)])
+@pytest.mark.parametrize("c", [2.0**600, 1e200, 1e-5, 1e-7, 1e-200, 3e-300])
 def test_mahalanobis_is_invariant_to_scaling_the_states(history, pairs, c):
     """States of 1e200 (whose squares overflow) or small ones: the distances of the unscaled ones.
 
     Mahalanobis distance does not change when the states are scaled, and neither does a
-    ridge relative to the mean variance."""
+    ridge relative to the mean variance. (The ridge used to be floored at 1e-12 in the
+    states' units: distances 40% too small at a scale of 1e-7, 100% at 1e-200.)"""
     VI = inverse_covariance(history, 1e-3)
     X, Y = pairs
     metric = Mahalanobis().fit(history * c)

@@ -13,7 +13,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from ioda import History, IODAError
-from ioda.bench.app import guarded
+from ioda.bench.app import JobRefused, guarded
 from ioda.core.files import LOCK_NAME, FolderLocked, folder_lock
 from ioda.core.results import (
     ConfigMismatch,
@@ -178,9 +178,10 @@ def test_resume_refuses_a_complete_job_of_another_config_naming_where_they_diffe
                                              r"'<absent>' \(this run\)"):
         read_complete(folder, {"episodes": 2, "detector": {"name": "never"}})
     cfg = OmegaConf.create({"resume": True})
-    with pytest.raises(ConfigMismatch):
+    with pytest.raises(JobRefused, match=r"holds a complete job of another config") as refused:
         with guarded(cfg, folder):
             pass
+    assert isinstance(refused.value.__cause__, ConfigMismatch)
     assert job_problem(folder) is None and not (folder / LOCK_NAME).exists()
 
 
@@ -189,10 +190,11 @@ def test_a_second_writer_of_a_job_folder_is_refused_naming_the_holder(tmp_path):
     with folder_lock(tmp_path / "0") as holder:
         record = json.loads((tmp_path / "0" / LOCK_NAME).read_text())
         assert record["pid"] == os.getpid() and record["host"] and record["started"]
-        with pytest.raises(FolderLocked, match=rf"being written by process {os.getpid()} on "
-                                               rf"'{holder['host']}' since "):
+        with pytest.raises(JobRefused, match=rf"being written by process {os.getpid()} on "
+                                             rf"'{holder['host']}' since ") as refused:
             with guarded(cfg, tmp_path / "0"):
                 pass
+        assert isinstance(refused.value.__cause__, FolderLocked)
     assert not (tmp_path / "0" / LOCK_NAME).exists()
     with guarded(cfg, tmp_path / "0"):  # released: the next writer gets it
         assert (tmp_path / "0" / LOCK_NAME).exists()
@@ -248,3 +250,49 @@ def test_collect_still_reads_every_good_job(tmp_path):
     job(tmp_path / "a")
     job(tmp_path / "b", score=3.0)
     assert collect(tmp_path)["score"].tolist() == [1.0, 2.0, 3.0, 4.0]
+
+
+def _bench_cfg():
+    return OmegaConf.create({"task": {"name": "nav2d", "variant": "return"}, "condition": {"name": "rl"},
+                             "detector": {"name": "knn"}, "metric": {"name": "l1"},
+                             "search": {"name": "kdtree"}, "user": {"name": "noisy"}, "seed": 3,
+                             "resume": False})
+
+
+def test_a_refused_sweep_job_is_recorded_beside_its_folder_and_cleared_once_it_runs(tmp_path):
+    """The record names the job's config and the refusal; the refused folder is not touched."""
+    from ioda.bench.app import _record_refusal, refusal_folder
+
+    cfg = _bench_cfg()
+    with folder_lock(tmp_path / "0"):
+        with pytest.raises(JobRefused) as refused:
+            with guarded(cfg, tmp_path / "0"):
+                pass
+        _record_refusal(cfg, str(tmp_path / "0"), refused.value)
+    assert refusal_folder(tmp_path / "0") == tmp_path / "0.refused"
+    record = json.loads((tmp_path / "0.refused" / "error.json").read_text())
+    assert record["columns"].items() >= {"task": "nav2d", "variant": "return", "condition": "rl",
+                                         "detector": "knn", "metric": "l1", "search": "kdtree",
+                                         "user": "noisy", "seed": 3}.items()
+    assert record["error"].startswith("JobRefused: ") and "is being written by process" in record["error"]
+    assert sorted(p.name for p in (tmp_path / "0").iterdir()) == []
+    with guarded(cfg, tmp_path / "0"):  # the job may run now: the record of its refusal goes
+        assert not (tmp_path / "0.refused").exists()
+
+
+def test_a_refusal_record_that_would_be_written_through_a_symlink_is_only_listed(tmp_path):
+    from ioda.bench.app import _record_refusal
+    from ioda.bench.callbacks import SweepFailures
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (tmp_path / "sweep").mkdir()
+    (tmp_path / "sweep" / "0.refused").symlink_to(elsewhere)
+    SweepFailures.failed.clear()
+    try:
+        _record_refusal(_bench_cfg(), str(tmp_path / "sweep" / "0"), JobRefused("held"))
+        assert SweepFailures.failed == [f"0: JobRefused: held (not recorded: "
+                                        f"{str(tmp_path / 'sweep' / '0.refused')!r} is a symlink)"]
+    finally:
+        SweepFailures.failed.clear()
+    assert list(elsewhere.iterdir()) == []

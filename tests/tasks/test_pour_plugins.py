@@ -41,7 +41,9 @@ def test_hydra_values_are_written_as_overrides():
 
 @pytest.mark.parametrize(("kind", "name"), PLUGINS, ids=[f"{k}-{n}" for k, n in PLUGINS])
 def test_each_registered_plugin_runs_a_pour_trial(tmp_path, kind, name):
-    params = ioda.get_plugin(kind, name).test_params
+    # Callables (a monitor's probe policy or critic) are not config values: the run hands
+    # the task's own policy and critic to the detector instead.
+    params = {k: v for k, v in ioda.get_plugin(kind, name).test_params.items() if not callable(v)}
     overrides = [*TRIAL, f"cache_dir={tmp_path / 'cache'}", f"{kind}={name}",
                  *(f"{kind}.{key}={hydra_value(value)}" for key, value in params.items())]
     summary = run(compose("config", overrides), tmp_path / "out")

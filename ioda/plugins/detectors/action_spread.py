@@ -57,6 +57,7 @@ class ActionSpread(Detector):
     name: ClassVar[str] = "action_spread"
     needs_policy: ClassVar[bool] = True
     fits_history: ClassVar[bool] = True
+    extend_strategy: ClassVar[str] = "refit"  # D's spread scales the perturbations; the policy is kept
     test_params: ClassVar[dict[str, Any]] = {"policy": _probe_policy}
 
     def __init__(self, n_samples: int = 8, noise: float = 0.05,

@@ -25,6 +25,7 @@ class _Constant(Detector):
     """Scores every state 0 and puts the threshold above or below that score."""
 
     baseline: ClassVar[bool] = True
+    extend_strategy: ClassVar[str] = "exact"  # nothing depends on D
     _threshold: ClassVar[float]
 
     def __init__(self):  # no parameters: nothing to tune

@@ -55,6 +55,11 @@ class DeepSVDD(Detector):
     test_params: ClassVar[dict[str, Any]] = {"epochs": 5}
     cosmetic_params: ClassVar[frozenset[str]] = frozenset({"progress"})
     cacheable: ClassVar[bool] = True
+    # A grown D is followed by a background refit with the same seed, not by a few epochs
+    # on the new states from the current weights: the refit equals a fit on the grown D
+    # (reproducible, testable), where fine-tuning on the new states alone, around a
+    # centre fixed by the first fit, drifts toward them and away from the rest of D.
+    extend_strategy: ClassVar[str] = "refit"
 
     def __init__(self, hidden_dims: tuple[int, ...] = (64, 32), epochs: int = 20,
                  batch_size: int = 256, lr: float = 1e-3, weight_decay: float = 1e-6,

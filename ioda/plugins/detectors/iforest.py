@@ -41,6 +41,7 @@ class IForest(Detector):
     """
 
     name: ClassVar[str] = "iforest"
+    extend_strategy: ClassVar[str] = "refit"  # scikit-learn's forest has no incremental fit
 
     def __init__(self, n_estimators: int = 100, max_samples: int = 256, quantile: float = 0.99,
                  seed: int = 0):

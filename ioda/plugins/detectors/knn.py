@@ -34,6 +34,7 @@ class KNN(Detector):
 
     name: ClassVar[str] = "knn"
     shares_search: ClassVar[bool] = True
+    extend_strategy: ClassVar[str] = "exact"  # shares the step's search: exact over a grown D
 
     def __init__(self, k: int = 5, metric: str = "l1", search: str = "kdtree",
                  quantile: float = 0.99, calibration_size: int = 10_000, seed: int = 0):

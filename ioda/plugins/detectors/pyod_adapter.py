@@ -114,6 +114,7 @@ class PyOD(Detector):
     """
 
     name: ClassVar[str] = "pyod"
+    extend_strategy: ClassVar[str] = "refit"  # PyOD has no incremental fit
 
     def __init__(self, model: str = "KNN", params: dict[str, Any] | None = None,
                  quantile: float = 0.99, seed: int = 0):

@@ -58,6 +58,9 @@ class ValueGate(Detector):
     name: ClassVar[str] = "value_gate"
     needs_policy: ClassVar[bool] = True
     fits_history: ClassVar[bool] = True
+    # Refitted on a grown D: the inner detector by its own fit, and the nearest-state
+    # search over the grown D; the critic and the policy are kept.
+    extend_strategy: ClassVar[str] = "refit"
     test_params: ClassVar[dict[str, Any]] = {"inner": "knn", "critic": _probe_critic,
                                              "policy": _probe_policy}
 

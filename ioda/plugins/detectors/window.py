@@ -59,6 +59,9 @@ class Window(Detector):
     name: ClassVar[str] = "window"
     fits_history: ClassVar[bool] = True
     stateful: ClassVar[bool] = True
+    # Refitted whole on a grown D: the inner detector by its own fit, then the window's
+    # calibration over D's episodes (which every new episode changes).
+    extend_strategy: ClassVar[str] = "refit"
     test_params: ClassVar[dict[str, Any]] = {"inner": "knn"}
 
     def __init__(self, inner: str = "deep_svdd", w: int = 5, aggregate: str = "max",
@@ -92,6 +95,7 @@ class Window(Detector):
         else:
             inner.fit(X)
         self.inner_ = inner
+        self.policy_ = policy  # kept for a refit on a grown D (IODA.extend)
         # The inner's own scores of D where it keeps one per state (knn's leave-self-out
         # ones), else its scores of D's states.
         own = getattr(inner, "decision_scores_", None)

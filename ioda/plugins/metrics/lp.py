@@ -8,9 +8,29 @@ from typing import ClassVar
 import numpy as np
 
 from ioda.core.base import Metric
+from ioda.core.errors import IODAError
 from ioda.core.hookspecs import hookimpl
 from ioda.core.numerics import check_span
 from ioda.core.validation import as_states, check_ints
+
+# Below this magnitude, the square of a difference at float64's resolution of the states
+# (eps * |s|) underflows to 0: distinct states would be at distance 0 under L2.
+SMALLEST_L2_STATES = 1e-145
+
+
+def check_squares_resolve(X: np.ndarray, *, owner=None) -> None:
+    """Refuse states so small (but not 0) that squared differences between them underflow.
+
+    Raises:
+        IODAError: naming the states' largest magnitude and the remedy.
+    """
+    top = float(np.max(np.abs(X))) if X.size else 0.0
+    if 0 < top < SMALLEST_L2_STATES:
+        raise IODAError(
+            f"{owner.name}: the history's states are at most {top:.3g} in magnitude, so the "
+            f"squared differences of L2 between such states underflow float64 (they need "
+            f"states of at least {SMALLEST_L2_STATES:g}) and distinct states would be at "
+            "distance 0; rescale the states or use l1 or mahalanobis")
 
 
 class _Lp(Metric):
@@ -33,7 +53,10 @@ class _Lp(Metric):
             self.axes_ = np.array(axes, dtype=np.intp)
         # Squares of L2 overflow from about 1e154: a threshold or nearest state computed
         # from such distances is NaN or arbitrary.
-        check_span(X if self.axes_ is None else X[:, self.axes_], self.p, owner=self)
+        kept = X if self.axes_ is None else X[:, self.axes_]
+        check_span(kept, self.p, owner=self)
+        if self.p == 2:
+            check_squares_resolve(kept, owner=self)
         self.dim_ = X.shape[1]
         return self
 

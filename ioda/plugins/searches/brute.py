@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from typing import ClassVar
 
 import numpy as np
@@ -9,7 +10,7 @@ import numpy as np
 from ioda.core.base import Search
 from ioda.core.hookspecs import hookimpl
 from ioda.core.numerics import check_span
-from ioda.core.validation import check_int
+from ioda.core.validation import as_states, check_int
 
 
 class BruteForce(Search):
@@ -18,6 +19,10 @@ class BruteForce(Search):
     Serves every metric: embedding metrics through their embedding and norm, any other
     through ``metric.pairwise``.
 
+    It declares `inserts`: `grown` embeds only the new states and appends them to a
+    store with room to spare (a copy only when the store is full, or when this search
+    is not the store's latest), so the old search keeps answering over its rows.
+
     Args:
         chunk_elements: how many floats one chunk of differences may hold.
     """
@@ -25,6 +30,7 @@ class BruteForce(Search):
     name: ClassVar[str] = "brute"
     supported_p: ClassVar[None] = None
     exact: ClassVar[bool] = True
+    inserts: ClassVar[bool] = True
 
     def __init__(self, chunk_elements: int = 4_000_000):
         self.chunk_elements = chunk_elements
@@ -35,6 +41,19 @@ class BruteForce(Search):
         self.embedded_ = self.metric_.embed(states) if self.metric_.p is not None else None
         if self.embedded_ is not None:
             check_span(self.embedded_, self.metric_.p, owner=self)
+
+    def grown(self, states, metric, n_old: int) -> BruteForce:
+        """A search over `states` that shares this one's embedding of the first `n_old`."""
+        states = as_states(states, self.dim_, name="history")
+        if metric is not self.metric_ or n_old != self.n_:
+            return super().grown(states, metric, n_old)
+        new = copy.copy(self)
+        new.states_ = states
+        if self.embedded_ is not None:
+            new._store, new.embedded_ = _Store.append(self, metric.embed(states[n_old:]))
+            check_span(new.embedded_, metric.p, owner=self)
+        new._attach(metric, len(states), self.dim_)
+        return new
 
     def _distances(self, X: np.ndarray) -> np.ndarray:
         if self.embedded_ is None:
@@ -63,6 +82,32 @@ class BruteForce(Search):
             idxs.append(np.take_along_axis(part, order, axis=1))
             dists.append(np.take_along_axis(pd, order, axis=1))
         return np.concatenate(dists), np.concatenate(idxs).astype(np.int64)
+
+
+class _Store:
+    """Rows with room to grow, shared by the searches that each read a prefix of them.
+
+    Appending writes past every prefix in use, so a search over the first rows never
+    sees a change; only the search over all the rows written so far appends in place.
+    """
+
+    def __init__(self, rows: np.ndarray, capacity: int):
+        self.data = np.empty((max(capacity, len(rows)), rows.shape[1]), dtype=rows.dtype)
+        self.data[: len(rows)] = rows
+        self.used = len(rows)
+
+    @staticmethod
+    def append(search: BruteForce, rows: np.ndarray) -> tuple[_Store, np.ndarray]:
+        """The store holding `search`'s embedding then `rows`, and that prefix (read-only)."""
+        n, b = len(search.embedded_), len(rows)
+        store = getattr(search, "_store", None)
+        if store is None or store.used != n or n + b > len(store.data):
+            store = _Store(search.embedded_, 2 * (n + b))
+        store.data[n : n + b] = rows
+        store.used = n + b
+        view = store.data[: n + b]
+        view.flags.writeable = False
+        return store, view
 
 
 @hookimpl

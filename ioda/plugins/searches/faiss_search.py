@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from pathlib import Path
@@ -37,6 +38,10 @@ class Faiss(Search):
     ``ef_search``. After ``fit``, ``recall_`` holds recall@1 of the HNSW index against
     the exact answer on ``recall_queries`` perturbed states of D (1.0 for flat).
 
+    It declares `inserts`: `grown` adds the new states to a copy of the index
+    (`faiss.clone_index`, then `add`: faiss cannot add to an index while it is searched),
+    in the frame (centre, scale) of the first fit; ``recall_`` stays the fit's estimate.
+
     faiss computes in float32. So that float32 keeps what float64 resolves, the index
     holds the embedding centred on the middle of D's range where D's offset dwarfs its
     extent (states near 1e8), and scaled by a power of two where its extent is beyond
@@ -59,6 +64,7 @@ class Faiss(Search):
     name: ClassVar[str] = "faiss"
     supported_p: ClassVar[tuple[float, ...]] = (1, 2)
     cacheable: ClassVar[bool] = True
+    inserts: ClassVar[bool] = True
 
     def __init__(self, index: str = "flat", m: int = 32, ef_construction: int = 80,
                  ef_search: int = 64, threads: int = 1, recall_queries: int = 200, seed: int = 0):
@@ -122,6 +128,28 @@ class Faiss(Search):
         index.add(E)
         self.index_ = index
         self.recall_ = 1.0 if self.index == "flat" else self._estimate_recall(E)
+
+    def grown(self, states, metric: Metric, n_old: int) -> Faiss:
+        """A copy of this index with the states `n_old:` added (this one is left as it is)."""
+        check_fitted(self, "index_")
+        if metric is not self.metric_ or n_old != self.n_:
+            return super().grown(states, metric, n_old)
+        states = np.asarray(states, dtype=np.float64)
+        embedded = metric.embed(states[n_old:])
+        check_span(np.concatenate([embedded, self.probe_embedding_]), metric.p, owner=self)
+        scaled = (embedded - self.center_) / self.scale_
+        with np.errstate(over="ignore"):
+            E = np.ascontiguousarray(scaled, dtype=np.float32)
+        if not np.isfinite(E).all():
+            raise IODAError(f"faiss: {int((~np.isfinite(E)).any(axis=1).sum())} new states are "
+                            "beyond float32 in the index's frame; use search=kdtree or search=brute")
+        new = copy.copy(self)
+        new.index_ = faiss.clone_index(self.index_)
+        if self.index == "hnsw":
+            new.index_.hnsw.efSearch = self.ef_search
+        new.index_.add(E)
+        new._attach(metric, n_old + len(E), self.dim_)
+        return new
 
     def _estimate_recall(self, E: np.ndarray) -> float:
         if self.recall_queries <= 0:

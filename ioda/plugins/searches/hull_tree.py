@@ -25,7 +25,10 @@ class HullTree(Search):
     [`hull_kernels`][ioda.plugins.searches.hull_kernels]). Measured on walks out of D at
     |D| = 1e6, d = 8: a median of 2-3 leaves (at most 19) have a bound below the answer,
     where box bounds alone leave 20-64 (at most 250). At d = 32 the bounds, summed over
-    4 blocks, are looser: 16-150 leaves and up to 12 000 of the 65 535 nodes. Answers
+    4 blocks, are looser: on random-walk histories a cold query opens a median of 1125
+    of the 65 535 nodes and 9 leaves (p99 7384 nodes and 432 leaves) at |D| = 1e6,
+    where at |D| = 2e5 a single leaf holds a state within the answer's distance (see
+    the Performance page). Answers
     are exact and do not depend on the order of the search (ties go to the lower index
     of D).
 

@@ -235,6 +235,16 @@ def method_text(document: dict) -> str:
         + "ms / step: the IODA step's cost.")
 
 
+def lead_time_table(document: dict) -> str:
+    """Detection lead time per detector ([ioda.report.leaderboard.lead][])."""
+    lines = ["| detector | jobs | failing episodes | flagged in time | lead (steps) |",
+             "| --- | ---: | ---: | --- | --- |"]
+    for e in document["lead_time"]:
+        lines.append(f"| {e['detector']} | {e['jobs']} | {e['failures']} | {_ci(e['detected'])} "
+                     f"| {_ci(e['steps'], 1)} |")
+    return "\n".join(lines)
+
+
 def render(document: dict[str, Any], heading: str = "##") -> str:
     """The leaderboard section of a page, from its JSON ``document`` alone."""
     if len(document["entries"]) < 2:
@@ -258,6 +268,17 @@ def render(document: dict[str, Any], heading: str = "##") -> str:
              improvement_table(document) if matrix else next_improvement_table(document), ""]
     if "improvement" in images:
         lines += [f"![probability of improvement]({images['improvement']})", ""]
+    if document.get("lead_time"):
+        lines += [f"{heading}# Detection lead time", "",
+                  "Each detector watched the unaltered policy (`condition=rl monitor=true`: the "
+                  "same episodes for every detector) and flagged without acting. On the "
+                  "episodes that failed: the share flagged at or before the failure step, and "
+                  "the mean number of steps from the first flag to the failure over those "
+                  "(± 95% CI across policy seeds; [ioda.core.lead_time][]). A detector that "
+                  "flags every step (`always`) flags every failure at the episode's first "
+                  "step: read the lead time beside the false alarms of the detection table "
+                  "above.", "",
+                  lead_time_table(document), ""]
     lines += ["Why each ranks where it does:", ""]
     lines += [f"- {explain(e, document, label)}" for e in document["entries"]] + [""]
     lines += [f"Mean `{main}` per setting (± 95% CI across policy seeds):", "",

@@ -7,8 +7,9 @@ from typing import Any
 
 import pandas as pd
 
-from ioda.report.leaderboard.document import to_document, write_document
+from ioda.report.leaderboard.document import clean, to_document, write_document
 from ioda.report.leaderboard.entries import rank
+from ioda.report.leaderboard.lead import lead_times
 from ioda.report.leaderboard.markdown import render
 from ioda.report.leaderboard.plots import plot_improvement, plot_profile
 
@@ -44,6 +45,7 @@ def leaderboard(frame: pd.DataFrame, task: str, main: str, img_dir: str | Path, 
     images = {"profile": f"{image_prefix}{profile.name}",
               "improvement": f"{image_prefix}{task}_improvement.png"}
     document = to_document(ranking, task, main, images=images)
+    document["lead_time"] = clean(lead_times(frame, task))
     plot_improvement(document, img_dir / f"{task}_improvement.png")
     return document
 

@@ -133,6 +133,8 @@ class Lander(Task):
         "touchdown_speed": "speed the step before a leg first touched (NaN: never touched)",
         "fuel": "main-engine throttle summed over the episode, over max_steps",
         "crash_step": "the step the episode crashed at (NaN: no crash)",
+        "failure_step": "the index of the step that crashed (-1: no crash), for the detection "
+                        "lead time",
         "oracle_outside": "per step: L1 distance to D's nearest state over D's own spread",
         "oracle_behaviour": "per step: the main engine's throttle at s and at its nearest "
                             "state of D differ by more than behaviour_tolerance",
@@ -167,7 +169,7 @@ class Lander(Task):
             behaviour_tolerance=check_float("task.behaviour_tolerance", cfg.behaviour_tolerance,
                                             low=0, low_open=True),
             nearest=nearest, outside_distance=outside_distance(history, nearest),
-            lateral_extent=extent)
+            lateral_extent=extent, load_critic=_critic_loader(policy_file))
 
     def trial(self, setup: LanderSetup, make_user: Callable[..., User], rng: np.random.Generator,
               *, seed: int, episode: int) -> Trial:
@@ -205,6 +207,7 @@ class Lander(Task):
             "touchdown_speed": touch,
             "fuel": fuel,
             "crash_step": float(episode.steps) if crashed else float("nan"),
+            "failure_step": episode.steps - 1 if crashed else -1,
             "trajectory": obs[:, :2],
             "oracle_outside": self.outside(setup, states),
             "oracle_behaviour": self.behaviour_changes(setup, states),
@@ -242,3 +245,13 @@ def _target_range(value, default: tuple[float, float]) -> tuple[float, float]:
         raise IODAError(f"task.target_range={list(value)!r} must be [low, high] with "
                         "0 <= low <= high <= 0.95 (distance of the target from the pad's centre)")
     return pair
+
+
+def _critic_loader(policy_file):
+    """Loads the critic shipped beside the actor (``*_critic.npz``); None if there is none."""
+    from ioda.tasks.lander.policy import MainEngineCritic, critic_path_of, load_critic
+
+    path = critic_path_of(policy_file)
+    if not path.is_file():
+        return None
+    return lambda: MainEngineCritic(load_critic(path))

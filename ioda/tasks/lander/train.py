@@ -5,11 +5,14 @@ flat ground, and the ideal lateral pilot ([lateral_command][ioda.tasks.lander.us
 steering the side engines to a target drawn uniformly on the pad's middle,
 ``[-TRAIN_TARGET, TRAIN_TARGET]``. SAC sees the 8-d observation and drives the main
 engine alone (a 1-d action), with LunarLander's own reward; episodes are cut at
-``EPISODE_STEPS``. The setup (`SETUP`): 64x64 networks, one gradient step per step, 2,000
-random steps first, batches of 256, learning rate 7.3e-4, target update tau 0.01,
+``EPISODE_STEPS``. The setup (`SETUP`): 64x64 networks, one gradient step per step, the
+replay buffer opened with 2,000 steps of gymnasium's heuristic main engine plus Gaussian
+noise (std 0.3; without them SAC hovered above the ground through 40,000 steps on one of
+two seeds tried), batches of 256, learning rate 7.3e-4, target update tau 0.01,
 keeping the checkpoint that lands on the pad most often in 10 evaluation episodes (every
-2,500 steps; [ioda.core.training][]'s rollout, evaluation and checkpoint). Only the
-actor is shipped, as an ``.npz`` ([ioda.tasks.lander.policy][]).
+2,500 steps; [ioda.core.training][]'s rollout, evaluation and checkpoint). The actor and
+the twin critic (for ``value_gate``) are shipped, each as an ``.npz``
+([ioda.tasks.lander.policy][]); the SB3 zip is not.
 
 Example:
     python -m ioda.tasks.lander.train --seed 0
@@ -30,15 +33,16 @@ import numpy as np
 
 from ioda.core import training
 from ioda.core.files import atomic_write
+from ioda.core.sac_critic import load_sac_critic
 from ioda.core.validation import check_int
 from ioda.tasks.lander import policy_path
 from ioda.tasks.lander.env import PAD_HALF_WIDTH, LanderEnv
-from ioda.tasks.lander.policy import actor_arrays_from_zip, save_actor
+from ioda.tasks.lander.policy import actor_arrays_from_zip, critic_path_of, save_actor, save_critic
 from ioda.tasks.lander.users import lateral_command
 
-SETUP: dict[str, Any] = {"steps": 25_000, "net_arch": (64, 64), "learning_starts": 2000,
-                         "learning_rate": 7.3e-4, "tau": 0.01, "eval_freq": 2500,
-                         "eval_episodes": 10}
+SETUP: dict[str, Any] = {"steps": 30_000, "net_arch": (64, 64), "demonstrations": 2000,
+                         "demonstration_noise": 0.3, "learning_rate": 7.3e-4, "tau": 0.01,
+                         "eval_freq": 2500, "eval_episodes": 10}
 """The training setup of every shipped actor."""
 TRAIN_TARGET = 0.1
 """The training pilot's targets are uniform in ``[-TRAIN_TARGET, TRAIN_TARGET]``."""
@@ -80,6 +84,40 @@ class PilotedLander(gymnasium.Env):
         return self._obs, reward, terminated, self._steps >= self.max_steps, info
 
 
+def heuristic_main(obs) -> float:
+    """Gymnasium's heuristic main engine (its ``hover_todo``), aimed at the ground.
+
+    The demonstrator whose noisy steps open the replay buffer. Example:
+        >>> heuristic_main([0.0, 1.0, 0.0, -0.5, 0.0, 0.0, 0.0, 0.0])
+        -1.0
+    """
+    s = np.asarray(obs, dtype=np.float64).reshape(-1)
+    hover = -s[3] * 0.5 if (s[6] or s[7]) else -s[1] * 0.5 - s[3] * 0.5
+    return float(np.clip(hover * 20.0 - 1.0, -1.0, 1.0))
+
+
+def add_demonstrations(buffer, env: PilotedLander, steps: int, noise: float, seed: int) -> int:
+    """Put ``steps`` transitions of the noisy heuristic main engine into SB3's replay ``buffer``.
+
+    Each action is `heuristic_main` plus Gaussian noise of std ``noise``, clipped to
+    [-1, 1]; episodes restart from consecutive seeds. Returns the episodes begun.
+    """
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    episodes = 1
+    for _ in range(steps):
+        action = np.clip([heuristic_main(obs) + noise * rng.normal()], -1.0, 1.0).astype(np.float32)
+        nxt, reward, terminated, truncated, _ = env.step(action)
+        buffer.add(obs[None], nxt[None], action[None], np.array([reward]),
+                   np.array([terminated or truncated]),
+                   [{"TimeLimit.truncated": bool(truncated and not terminated)}])
+        obs = nxt
+        if terminated or truncated:
+            obs, _ = env.reset(seed=seed + episodes)
+            episodes += 1
+    return episodes
+
+
 def on_pad(rollout: training.Rollout) -> bool:
     """The rollout ended at rest on both legs, on the pad, not crashed."""
     return bool(rollout.final_info["landed"]
@@ -95,7 +133,7 @@ def evaluate(policy: training.Policy, env: PilotedLander, episodes: int, seed: i
 
 def train(seed: int, out: str | os.PathLike, *, steps: int = SETUP["steps"],
           net_arch: tuple[int, ...] = SETUP["net_arch"],
-          learning_starts: int = SETUP["learning_starts"], eval_freq: int = SETUP["eval_freq"],
+          demonstrations: int = SETUP["demonstrations"], eval_freq: int = SETUP["eval_freq"],
           eval_episodes: int = SETUP["eval_episodes"], progress: bool = True) -> dict[str, Any]:
     """Train SAC on [PilotedLander][ioda.tasks.lander.train.PilotedLander]; write the best actor.
 
@@ -104,7 +142,9 @@ def train(seed: int, out: str | os.PathLike, *, steps: int = SETUP["steps"],
         out: the actor ``.npz`` to write; a ``.json`` with the run's summary beside it.
         steps: environment steps of training.
         net_arch: hidden widths of the actor and critics.
-        learning_starts: random steps before learning (capped at ``steps // 2``).
+        demonstrations: noisy heuristic steps put into the replay buffer before learning
+            ([add_demonstrations][ioda.tasks.lander.train.add_demonstrations]); learning
+            starts on them at once.
         eval_freq: evaluate every this many steps (and at the end).
         eval_episodes: episodes per evaluation.
         progress: show a progress bar and each evaluation.
@@ -120,11 +160,14 @@ def train(seed: int, out: str | os.PathLike, *, steps: int = SETUP["steps"],
     out = Path(out)
     env, eval_env = PilotedLander(), PilotedLander()
     env.reset(seed=seed)
-    model = SAC("MlpPolicy", env, seed=seed, verbose=0, buffer_size=min(steps, 200_000),
-                learning_starts=min(learning_starts, steps // 2), batch_size=256,
+    check_int("demonstrations", demonstrations, low=1)
+    model = SAC("MlpPolicy", env, seed=seed, verbose=0,
+                buffer_size=min(steps + demonstrations, 200_000), learning_starts=0, batch_size=256,
                 learning_rate=SETUP["learning_rate"], tau=SETUP["tau"],
                 policy_kwargs={"net_arch": list(net_arch)}, device="cpu")
     t0 = time.perf_counter()
+    add_demonstrations(model.replay_buffer, PilotedLander(), demonstrations,
+                       SETUP["demonstration_noise"], 50_000 + 1000 * seed)
     with tempfile.TemporaryDirectory() as tmp:
         best = Path(tmp) / "best.zip"
         checkpoint = training.BestCheckpoint(
@@ -133,12 +176,14 @@ def train(seed: int, out: str | os.PathLike, *, steps: int = SETUP["steps"],
             progress=progress, desc=f"SAC seed {seed}")
         model.learn(total_timesteps=steps, callback=checkpoint.callback())
         save_actor(actor_arrays_from_zip(best), out, env.action_space.low, env.action_space.high)
+        save_critic(load_sac_critic(best), critic_path_of(out))
     result = checkpoint.best_result or {}
     summary = {"file": out.name, "seed": seed, "steps": steps,
                "best_success": result.get("success"), "best_crashed": result.get("crashed"),
                "best_return": result.get("mean_return"), "best_step": checkpoint.best_step,
                "eval_episodes": eval_episodes, "eval_freq": eval_freq,
-               "learning_starts": learning_starts, "net_arch": list(net_arch),
+               "demonstrations": demonstrations,
+               "demonstration_noise": SETUP["demonstration_noise"], "net_arch": list(net_arch),
                "learning_rate": SETUP["learning_rate"], "tau": SETUP["tau"],
                "train_target": TRAIN_TARGET, "episode_steps": EPISODE_STEPS,
                "evaluations": [{k: v for k, v in h.items() if k != "saved"} for h in checkpoint.history],

@@ -25,6 +25,7 @@ over-flagging costs.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +42,7 @@ from ioda.core.inputs import load_history, require_file
 from ioda.core.lead_time import failure_step
 from ioda.core.partition import Partition
 from ioda.core.policy_files import load_sac_actor
+from ioda.core.sac_critic import load_sac_critic
 from ioda.core.task import Task, TaskSetup, Trial
 from ioda.core.validation import check_int
 from ioda.tasks.nav2d import VARIANTS, history_path, policy_path
@@ -197,7 +199,8 @@ class Nav2D(Task):
             wrong_tolerance=wrong_tolerance,
             failure=lambda obs: not env.in_workspace(obs),
             expectation=PhaseExpectation(history, effect, features=phase),
-            nearest=cKDTree(history.states), nn_expectation=UserExpectation(history, effect))
+            nearest=cKDTree(history.states), nn_expectation=UserExpectation(history, effect),
+            load_critic=functools.partial(load_sac_critic, policy_file))
 
     def trial(self, setup: Nav2DSetup, make_user: Callable[..., XPositionUser],
               rng: np.random.Generator, *, seed: int, episode: int) -> Trial:

@@ -21,6 +21,7 @@ locations) and the optimal rollouts the OOD detector and IODA's projection are f
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -37,6 +38,7 @@ from ioda.core.expectation import UserExpectation
 from ioda.core.inputs import load_history, require_file
 from ioda.core.partition import Partition
 from ioda.core.policy_files import load_sac_actor
+from ioda.core.sac_critic import load_sac_critic
 from ioda.core.task import Task, TaskSetup, Trial
 from ioda.core.validation import check_int
 from ioda.tasks.pour.model import BIN_TARGET_G, BIN_X
@@ -191,7 +193,9 @@ class Pour(Task):
                          expectation=UserExpectation(watched, user_effect), carry=carry,
                          crossing_times=times, settle_s=float(cfg.settle_s),
                          policy_seed=-1 if given else int(seed), max_roll_deg=LEVELS[level],
-                         history_max_roll=max_roll(history))
+                         history_max_roll=max_roll(history),
+                         load_critic=(functools.partial(load_sac_critic, policy_file)
+                                      if carry_mode == "policy" else None))
 
     @staticmethod
     def _env(cfg):

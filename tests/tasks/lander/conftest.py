@@ -7,13 +7,12 @@ from omegaconf import OmegaConf
 from ioda.tasks.lander.history import collect_history
 from ioda.tasks.lander.policy import save_actor
 from ioda.tasks.lander.task import Lander
+from ioda.tasks.lander.train import heuristic_main
 
 
 def descend(obs):
     """Gymnasium's heuristic main engine aimed at the ground: it lands with the training pilot."""
-    obs = np.asarray(obs)
-    hover = -obs[3] * 0.5 if (obs[6] or obs[7]) else -obs[1] * 0.5 - obs[3] * 0.5
-    return np.clip([hover * 20 - 1], -1, 1)
+    return np.array([heuristic_main(obs)])
 
 
 @pytest.fixture(scope="session")

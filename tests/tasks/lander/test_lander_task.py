@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import ioda
+from ioda.core.lead_time import lead_time
 from ioda.tasks.lander.levels import LEVELS, get_level
 from ioda.tasks.lander.task import PARTITION, Lander, throttle
 from ioda.tasks.lander.users import NoopPilot
@@ -79,3 +80,7 @@ def test_a_crash_scores_zero_and_labels_every_step_a_failure(lander_cfg):
     row = Lander().results(setup, trial, episode)
     assert row["crashed"] and row["score"] == 0.0 and row["crash_step"] == episode.steps
     assert row["oracle_failure"].all() and len(row["oracle_failure"]) == episode.steps
+    assert row["failure_step"] == episode.steps - 1  # the crashing step, for the lead time
+    flags = np.zeros(episode.steps, dtype=bool)
+    flags[episode.steps - 11] = True
+    assert lead_time(flags, row["failure_step"]) == 10.0

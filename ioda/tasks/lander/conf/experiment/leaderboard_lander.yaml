@@ -1,7 +1,7 @@
 # @package _global_
 # The lander's detector leaderboard: every registered detector, built-in and third-party,
 # under IODA with the paper's L1 metric and an exact search (kd-tree), over the levels x
-# the five shipped policies, 20 episodes each, the ideal lateral pilot. pad is where the
+# the five shipped policies, 10 episodes each, the ideal lateral pilot. pad is where the
 # policy is on familiar ground (flagging costs there), sparse the level where D is sparse.
 #   ioda-bench +experiment=leaderboard_lander hydra.sweep.dir=outputs/leaderboard_lander
 #   ioda-report outputs/leaderboard_lander
@@ -10,8 +10,9 @@ defaults:
   - override /condition: ioda
   - override /metric: l1
   - override /search: kdtree
+  - override /hydra/launcher: joblib  # every core (hydra.launcher.n_jobs=1: one at a time)
 
-episodes: 20
+episodes: 10
 
 hydra:
   mode: MULTIRUN

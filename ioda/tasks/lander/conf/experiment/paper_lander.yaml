@@ -9,6 +9,7 @@ defaults:
   - override /detector: deep_svdd
   - override /metric: l1
   - override /search: kdtree
+  - override /hydra/launcher: joblib  # every core (hydra.launcher.n_jobs=1: one at a time)
 
 episodes: 20
 
