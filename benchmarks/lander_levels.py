@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import levels_table
 import pandas as pd
 
 from ioda.core.files import atomic_write
@@ -30,34 +31,12 @@ LEVELS = ("pad", "near", "far", "sparse")
 
 def arms(paths: list[Path]) -> pd.DataFrame:
     """Episode rows of lander from ``paths``, with an ``arm`` column; the first file wins."""
-    frames, seen = [], set()
-    for path in paths:
-        frame = pd.read_csv(path)
-        frame = frame[frame["task"] == "lander"].copy()
-        if "error" in frame:
-            frame = frame[frame["error"].isna()]
-        frame["arm"] = frame["condition"].where(frame["condition"] != "ioda",
-                                                "ioda/" + frame["detector"].astype(str))
-        frame = frame[~frame["arm"].isin(seen)]
-        seen |= set(frame["arm"])
-        frames.append(frame)
-    return pd.concat(frames, ignore_index=True)
+    return levels_table.arms(paths, "lander")
 
 
 def table(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per level and arm: the per-seed means' mean and CI half width."""
-    rows = []
-    for (level, arm), group in frame.groupby(["level", "arm"], sort=True):
-        row = {"level": level, "arm": arm, "seeds": group["policy_seed"].nunique(),
-               "episodes": len(group)}
-        for column in COLUMNS:
-            mean, half = mean_ci(group.groupby("policy_seed")[column].mean().astype(float))
-            row[column], row[f"{column}_ci"] = mean, half
-        for column in DETECTION:
-            if column in group:
-                row[column] = group.groupby("policy_seed")[column].mean().mean()
-        rows.append(row)
-    result = pd.DataFrame(rows)
+    result = levels_table.per_seed_table(frame, ["level"], COLUMNS, DETECTION)
     order = {name: i for i, name in enumerate(LEVELS)}
     return result.sort_values(["level", "arm"], key=lambda s: s.map(order) if s.name == "level"
                               else s).reset_index(drop=True)

@@ -22,9 +22,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import levels_table
 import pandas as pd
 
-from ioda.stats import correlation, mean_ci
+from ioda.stats import correlation
 
 COLUMNS = ("success", "score")
 DETECTION = ("auroc_outside", "tpr_outside", "fpr_outside", "flagged_fraction",
@@ -33,36 +34,19 @@ DETECTION = ("auroc_outside", "tpr_outside", "fpr_outside", "flagged_fraction",
 
 def arms(paths: list[Path]) -> pd.DataFrame:
     """Episode rows of nav2d from ``paths``, with an ``arm`` column; the first file wins."""
-    frames, seen = [], set()
-    for path in paths:
-        frame = pd.read_csv(path)
-        frame = frame[frame["task"] == "nav2d"].copy()
-        if "error" in frame:
-            frame = frame[frame["error"].isna()]
-        ioda = "ioda/" + frame["detector"].astype(str)
-        if frame["metric"].nunique() > 1:  # a metric sweep: the metric names the arm too
-            ioda = ioda + "/" + frame["metric"].astype(str)
-        frame["arm"] = frame["condition"].where(frame["condition"] != "ioda", ioda)
-        frame = frame[~frame["arm"].isin(seen)]
-        seen |= set(frame["arm"])
-        frames.append(frame)
-    return pd.concat(frames, ignore_index=True)
+    return levels_table.arms(paths, "nav2d", _ioda_arm)
+
+
+def _ioda_arm(frame: pd.DataFrame) -> pd.Series:
+    arm = levels_table.ioda_arm(frame)
+    if frame["metric"].nunique() > 1:  # a metric sweep: the metric names the arm too
+        arm = arm + "/" + frame["metric"].astype(str)
+    return arm
 
 
 def table(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per variant, level and arm: per-seed means' mean and CI half width."""
-    rows = []
-    for (variant, level, arm), group in frame.groupby(["variant", "level", "arm"], sort=True):
-        row = {"variant": variant, "level": level, "arm": arm,
-               "seeds": group["policy_seed"].nunique(), "episodes": len(group)}
-        for column in COLUMNS:
-            mean, half = mean_ci(group.groupby("policy_seed")[column].mean())
-            row[column], row[f"{column}_ci"] = mean, half
-        for column in DETECTION:
-            if column in group:
-                row[column] = group.groupby("policy_seed")[column].mean().mean()
-        rows.append(row)
-    return pd.DataFrame(rows)
+    return levels_table.per_seed_table(frame, ["variant", "level"], COLUMNS, DETECTION)
 
 
 def verdicts(frame: pd.DataFrame, result: pd.DataFrame) -> pd.DataFrame:
